@@ -1,0 +1,39 @@
+//! `strandhead`: the command-line front end. A thin layer: each subcommand parses its
+//! arguments, calls the library crates, and reports errors in words a user can act on.
+//! No geometry, parsing or rendering logic lives here.
+
+mod cmd;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "strandhead", version, about = "Text prompt → 3D head avatar with strand hair (StrandHead)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+// Each subcommand lives in `cmd/<name>.rs` with an `Args` struct and `run(args)`.
+#[derive(Subcommand)]
+enum Command {
+    /// Differentiable prismatization of a strand file into a triangle mesh (OBJ or PLY).
+    Prism(cmd::prism::Args),
+    /// Convert hair between .data, .ply, .obj and .usda (chosen by extension).
+    Convert(cmd::convert::Args),
+    /// Micro-benchmarks; each prints one JSON line.
+    #[command(subcommand)]
+    Bench(cmd::bench::BenchCommand),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Prism(a) => cmd::prism::run(a),
+        Command::Convert(a) => cmd::convert::run(a),
+        Command::Bench(a) => cmd::bench::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,1 @@
+//! strandhead-hair (being written).

@@ -1,0 +1,1 @@
+//! strandhead-head (being written).

@@ -1,0 +1,1 @@
+//! strandhead-io (being written).

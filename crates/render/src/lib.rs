@@ -1,0 +1,1 @@
+//! strandhead-render (being written).
