@@ -8,6 +8,14 @@
 //! ```
 //! let spec = strandhead_spec::parse_prompt("A man with short curly black hair").unwrap();
 //! assert!(!spec.ignored.contains(&"with".to_string())); // stop words are never "ignored"
+//! use strandhead_spec::hair_words::{Curliness, LengthClass, Style};
+//! assert_eq!(spec.hair.style, Style::Curly);
+//! assert_eq!(spec.hair.length, LengthClass::Short);
+//! assert_eq!(spec.hair.curliness, Curliness::Curly);
+//! assert_eq!(spec.hair.c_target, 0.2);
+//! assert_eq!(spec.hair.color.name, "black");
+//! let why = spec.decisions.iter().find(|d| d.field == "hair.color").unwrap();
+//! assert_eq!(why.words, "black");
 //! ```
 
 pub mod hair_words;
