@@ -20,9 +20,14 @@
 //! ```
 
 pub mod mesh;
+pub mod prism;
+pub mod prism_math;
+mod prism_mesh;
+pub mod quad_strip;
 pub mod stats;
 pub mod strands;
 
 pub use mesh::TriMesh;
+pub use prism::{PrismConfig, PrismGrad, Radius, StrandMesh, StrandMeshError, StrandMeshKind};
 pub use stats::{c_mean, cs_ori, curvatures, orientations};
 pub use strands::{StrandError, StrandSet};
