@@ -1,1 +1,34 @@
-//! strandhead-hair (being written).
+//! strandhead-hair: hair from a [`HairSpec`]. It owns the procedural hairstyle library
+//! (one parameterised generator per style, grown on the scalp: [`grow`]), blue-noise root
+//! sampling ([`roots`]), guide → dense interpolation ([`dense`]), the hair quality metrics
+//! that `metrics.json` reports ([`metrics`]) and simple preview images ([`preview`]).
+//!
+//! It reads a head through the [`HeadSurface`] trait (implemented for
+//! [`strandhead_head::Head`]): a scalp mesh with UVs and normals, the head and face-volume
+//! SDFs and a few landmarks. It must not know about prompts as text (it reads the parsed
+//! [`HairSpec`]), file formats, the CLI or the differentiable renderer.
+//!
+//! ```no_run
+//! use strandhead_hair::{grow_guides, GrowOptions, metrics};
+//! let spec = strandhead_spec::parse_prompt("long wavy chestnut brown hair").unwrap();
+//! let assets = strandhead_head::Assets::locate_or_fetch(None)?;
+//! let head = strandhead_head::Head::build(&spec.head, &assets)?;
+//! let guides = grow_guides(&head, &spec.hair, &GrowOptions::default())?;
+//! let uv: Vec<_> = guides.roots.iter().map(|r| r.uv).collect();
+//! let m = metrics::measure(&head, &guides.strands, &uv, &spec.hair);
+//! assert!(m.checks.all(), "{:?}", m.checks.failed());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+pub mod grow;
+pub mod metrics;
+pub mod preview;
+pub mod roots;
+pub mod style;
+pub mod surface;
+
+pub use grow::{grow_guides, GrowOptions, Guides, HairError};
+pub use roots::Root;
+pub use strandhead_spec::hair_words::HairSpec;
+pub use style::StyleParams;
+pub use surface::{HeadLandmarks, HeadSurface};

@@ -1,0 +1,36 @@
+//! Grows every style on the default head and writes a contact sheet:
+//! `cargo run -p strandhead-hair --example sheet -- OUT.png [GUIDES] [STYLE...]`.
+use strandhead_hair::preview::{contact_sheet, render_views, Scene};
+use strandhead_hair::{grow_guides, metrics, GrowOptions, HairSpec};
+use strandhead_spec::hair_words::Style;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let out = args.get(1).cloned().unwrap_or_else(|| "styles.png".into());
+    let guides: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(3000);
+    let styles: Vec<Style> = if args.len() > 3 {
+        args[3..].iter().filter_map(|s| Style::from_name(s)).collect()
+    } else {
+        Style::ALL.to_vec()
+    };
+    let assets = strandhead_head::Assets::locate_or_fetch(None)?;
+    let head = strandhead_head::Head::build(&Default::default(), &assets)?;
+    let mut cells = Vec::new();
+    for style in styles {
+        let spec = HairSpec::for_style(style);
+        let t = std::time::Instant::now();
+        let g = grow_guides(&head, &spec, &GrowOptions { guides, points: 100, seed: 1 })?;
+        let dt = t.elapsed().as_secs_f32();
+        let uv: Vec<_> = g.roots.iter().map(|r| r.uv).collect();
+        let m = metrics::measure(&head, &g.strands, &uv, &spec);
+        println!(
+            "{:16} {:5.2}s len {:.3} ({:.3}-{:.3}) C {:.4}/{:.3} cs {:.3} inside {} face {:.4} roots_off {} fail {:?}",
+            style.name(), dt, m.mean_length_m, m.length_range_m.0, m.length_range_m.1, m.c_mean, m.c_target, m.cs_ori,
+            m.points_inside_head, m.face_fraction, m.roots_off_scalp, m.checks.failed()
+        );
+        let scene = Scene { head: &head.mesh, skin_srgb: head.skin_srgb, hair: &g.strands, hair_srgb: spec.color.srgb, surface: &head };
+        cells.push((style.name().to_string(), render_views(&scene, 200, 240)));
+    }
+    contact_sheet(&cells, 3).save(&out)?;
+    Ok(())
+}

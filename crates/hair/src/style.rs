@@ -1,0 +1,262 @@
+//! Style parameters: what each hairstyle generator does, as numbers a user can read
+//! (`strandhead styles` prints them) and the grower follows.
+
+use serde::Serialize;
+use strandhead_spec::hair_words::{Curliness, HairSpec, LengthClass, Parting, Style};
+
+/// How hair is combed: the direction field the strands are integrated along.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Flow {
+    /// Away from a whorl at the back of the crown (short cuts); the front lifts into a
+    /// small quiff instead of falling into the face.
+    Whorl,
+    /// Away from the parting over the top, then down (bobs, shoulder-length, long hair).
+    Parting,
+    /// Straight back over the top, then down the back (slicked-back).
+    Back,
+    /// All across to one side from a side parting (side-swept).
+    Side,
+    /// Along the scalp normal, stiff (spiky, mohawk).
+    Up,
+    /// Radially out of the skull centre (afro).
+    Radial,
+    /// Gathered to a tie point at the back of the head, then a tail falls from it.
+    Ponytail,
+    /// Gathered to a tie point at the top back, then wound into a ball.
+    Bun,
+}
+
+/// Where the growth stops.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Cut {
+    /// Each strand grows to its own length (length profile × spec length).
+    Length,
+    /// Strands end on a horizontal cut plane this far above the chin (metres; negative is
+    /// below), raised at the back by `back_rise` for an A-line.
+    Plane { above_chin: f32, back_rise: f32 },
+}
+
+/// The parameters of one hairstyle generator.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StyleParams {
+    pub style: Style,
+    pub flow: Flow,
+    pub cut: Cut,
+    /// Angle between the hair and the scalp at the root (radians).
+    pub lift: f32,
+    /// Arc length over which a strand turns to follow the field (metres): stiffness.
+    pub bend: f32,
+    /// Weight of the downward pull once it has set in.
+    pub gravity: f32,
+    /// Arc length after which gravity acts fully (metres).
+    pub gravity_after: f32,
+    /// Length factor of hair rooted low on the sides and back relative to the top (1 = even).
+    pub side_length: f32,
+    /// Thickness the hair layer gains per metre a strand travels over the scalp (volume).
+    pub layer_rate: f32,
+    /// Maximum stand-off of the hair layer from the scalp (metres).
+    pub max_layer: f32,
+    /// Mean strands per clump, and how strongly tips gather to the clump's centre strand.
+    pub clump_size: usize,
+    pub clump_strength: f32,
+    /// Per-strand direction noise (messiness).
+    pub noise: f32,
+    /// Curl (helix) radius before per-strand variation (metres); the curl frequency is solved
+    /// so the mean curvature meets the class's C_target.
+    pub curl_radius: f32,
+    /// Cross-section of the curl: 1 = round helix (curls, coils), small = planar waves.
+    pub curl_roundness: f32,
+    /// Root density outside the hair strip, 0..1 (a mohawk's shaved sides have none).
+    pub strip_half_width: Option<f32>,
+    /// Hair may cover the forehead (bangs).
+    pub fringe: bool,
+    pub parting: Parting,
+    pub length_class: LengthClass,
+    /// Target mean strand length (metres, polyline).
+    pub length_m: f32,
+    pub curliness: Curliness,
+    pub c_target: f32,
+    pub volume: f32,
+    pub frizz: f32,
+}
+
+impl StyleParams {
+    /// The generator parameters for a hair spec.
+    pub fn from_spec(spec: &HairSpec) -> StyleParams {
+        let mut p = StyleParams {
+            style: spec.style,
+            flow: Flow::Whorl,
+            cut: Cut::Length,
+            lift: 0.45,
+            bend: 0.02,
+            gravity: 0.3,
+            gravity_after: 0.03,
+            side_length: 0.6,
+            layer_rate: 0.08,
+            max_layer: 0.012,
+            clump_size: 20,
+            clump_strength: 0.35,
+            noise: 0.12,
+            curl_radius: 0.006,
+            curl_roundness: 0.6,
+            strip_half_width: None,
+            fringe: spec.fringe,
+            parting: spec.parting,
+            length_class: spec.length,
+            length_m: spec.length_m,
+            curliness: spec.curliness,
+            c_target: spec.c_target,
+            volume: spec.volume,
+            frizz: spec.frizz,
+        };
+        let long_cut = |class: LengthClass| match class {
+            LengthClass::Chin => Cut::Plane { above_chin: 0.01, back_rise: 0.03 },
+            LengthClass::Shoulder => Cut::Plane { above_chin: -0.085, back_rise: 0.0 },
+            _ => Cut::Plane { above_chin: -0.27, back_rise: -0.03 },
+        };
+        match spec.style {
+            Style::Bald => {}
+            Style::BuzzCut => {
+                p.lift = 0.35;
+                p.bend = 0.006;
+                p.side_length = 0.8;
+                p.gravity = 0.0;
+                p.layer_rate = 0.0;
+                p.max_layer = 0.0;
+                p.clump_strength = 0.0;
+                p.noise = 0.05;
+            }
+            Style::Crew => {
+                p.side_length = 0.45;
+                p.lift = 0.55;
+            }
+            Style::Spiky => {
+                p.flow = Flow::Up;
+                p.lift = 1.2;
+                p.bend = 0.08;
+                p.gravity = 0.0;
+                p.side_length = 0.45;
+                p.clump_size = 14;
+                p.clump_strength = 0.8;
+                p.noise = 0.06;
+            }
+            Style::Mohawk => {
+                p.flow = Flow::Up;
+                p.lift = 1.3;
+                p.bend = 0.1;
+                p.gravity = 0.0;
+                p.side_length = 0.85;
+                p.clump_size = 16;
+                p.clump_strength = 0.6;
+                p.noise = 0.05;
+                p.strip_half_width = Some(0.022);
+            }
+            Style::SlickedBack => {
+                p.flow = Flow::Back;
+                p.lift = 0.25;
+                p.bend = 0.015;
+                p.gravity = 0.15;
+                p.side_length = 0.55;
+                p.layer_rate = 0.05;
+                p.max_layer = 0.006;
+                p.clump_strength = 0.2;
+                p.noise = 0.04;
+            }
+            Style::SideSwept => {
+                p.flow = Flow::Side;
+                p.lift = 0.35;
+                p.side_length = 0.55;
+                p.clump_strength = 0.3;
+            }
+            Style::Tousled => {
+                p.lift = 0.6;
+                p.side_length = 0.65;
+                p.clump_size = 12;
+                p.clump_strength = 0.55;
+                p.noise = 0.35;
+            }
+            Style::Pixie => {
+                p.side_length = 0.55;
+                p.lift = 0.4;
+                p.clump_strength = 0.45;
+                p.noise = 0.15;
+            }
+            Style::Bob | Style::ShoulderLength | Style::LongStraight | Style::LongWavy => {
+                p.flow = Flow::Parting;
+                p.cut = long_cut(spec.length);
+                p.lift = 0.3;
+                p.bend = 0.02;
+                p.gravity = 1.0;
+                p.gravity_after = 0.02;
+                p.side_length = 1.0;
+                p.clump_size = 24;
+                p.clump_strength = 0.35;
+                p.noise = 0.06;
+                p.curl_radius = 0.012;
+                p.curl_roundness = 0.35;
+            }
+            Style::Curly | Style::TightCurls => {
+                if spec.length >= LengthClass::Chin {
+                    p.flow = Flow::Parting;
+                    p.cut = long_cut(spec.length);
+                    p.gravity = 0.8;
+                    p.side_length = 1.0;
+                } else {
+                    p.lift = 0.7;
+                    p.side_length = 0.7;
+                }
+                p.clump_size = 14;
+                p.clump_strength = 0.5;
+                p.curl_radius = if spec.style == Style::TightCurls { 0.004 } else { 0.008 };
+                p.curl_roundness = 0.9;
+                p.max_layer = 0.03;
+                p.layer_rate = 0.2;
+            }
+            Style::Afro => {
+                p.flow = Flow::Radial;
+                p.lift = 1.2;
+                p.bend = 0.03;
+                p.gravity = 0.0;
+                p.side_length = 0.8;
+                p.clump_size = 10;
+                p.clump_strength = 0.3;
+                p.noise = 0.2;
+                p.curl_radius = 0.004;
+                p.curl_roundness = 1.0;
+            }
+            Style::Ponytail => {
+                p.flow = Flow::Ponytail;
+                p.lift = 0.15;
+                p.bend = 0.015;
+                p.gravity = 1.0;
+                p.side_length = 1.0;
+                p.layer_rate = 0.02;
+                p.max_layer = 0.004;
+                p.clump_strength = 0.25;
+                p.noise = 0.05;
+                p.curl_radius = 0.01;
+                p.curl_roundness = 0.4;
+            }
+            Style::Bun => {
+                p.flow = Flow::Bun;
+                p.lift = 0.15;
+                p.bend = 0.015;
+                p.gravity = 0.0;
+                p.side_length = 1.0;
+                p.layer_rate = 0.02;
+                p.max_layer = 0.004;
+                p.clump_strength = 0.15;
+                p.noise = 0.04;
+                p.curl_radius = 0.006;
+                p.curl_roundness = 0.4;
+            }
+        }
+        // Volume scales the layer the hair builds over the scalp; messiness the noise.
+        p.layer_rate *= spec.volume;
+        p.max_layer *= spec.volume;
+        p.noise *= spec.frizz;
+        p
+    }
+}
