@@ -110,7 +110,7 @@ fn edge_fn(a: Vec2, b: Vec2, p: Vec2) -> f32 {
 /// Signed screen area (×2) of triangle t, `None` when a vertex is behind the eye.
 fn facing(clip: &[Vec4], f: [u32; 3], w: f32, h: f32) -> Option<f32> {
     let c = f.map(|i| clip[i as usize]);
-    if c.iter().any(|v| !(v.w > 0.0)) {
+    if c.iter().any(|v| v.w.is_nan() || v.w <= 0.0) {
         return None;
     }
     let s = c.map(|v| screen(v, w, h));
@@ -174,7 +174,7 @@ fn pair_event(ctx: &Ctx, p: usize, q: usize) -> Option<AaEvent> {
     }
     let (target, source, alpha) =
         if s_cross > 0.5 { (other, front, s_cross - 0.5) } else { (front, other, 0.5 - s_cross) };
-    if !(alpha > 0.0) {
+    if alpha.is_nan() || alpha <= 0.0 {
         return None;
     }
     Some(AaEvent {

@@ -46,7 +46,7 @@ pub fn interpolate(
 }
 
 fn check_attr(attr: &[f32], channels: usize) -> Result<(), RenderError> {
-    if channels == 0 || attr.len() % channels != 0 {
+    if channels == 0 || !attr.len().is_multiple_of(channels) {
         return Err(RenderError::Channels { len: attr.len(), channels });
     }
     Ok(())

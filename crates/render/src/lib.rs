@@ -14,13 +14,23 @@
 
 pub mod antialias;
 pub mod camera;
+pub mod diff;
+pub mod image;
 pub mod interpolate;
+pub mod normals;
+pub mod passes;
 pub mod raster;
+pub mod scene;
+pub mod shapes;
 
 pub use antialias::{antialias, antialias_backward, AaEvent, AntialiasGrad, Antialiased, Topology};
 pub use camera::{Camera, HeadCameraSampler, HeadNormalization, HeadView, ViewWord};
+pub use diff::{mask, mask_backward, normal_map, normal_map_backward, Frame, VertexGrad};
+pub use image::Image;
 pub use interpolate::{interpolate, interpolate_backward, InterpolateGrad};
+pub use passes::{render_pass, Pass};
 pub use raster::{rasterize, rasterize_backward, Cull, Raster, RasterOptions};
+pub use scene::{Material, Scene};
 
 /// Errors of the rendering operations.
 #[derive(Debug, thiserror::Error, PartialEq)]

@@ -485,6 +485,7 @@ mod tests {
         }
         let all = rasterize(&clip, &faces, w, h, RasterOptions::default()).unwrap();
         let mut interior = 0;
+        #[allow(clippy::needless_range_loop)]
         for i in 0..w * h {
             let (x, y) = all.pixel_ndc(i % w, i / w);
             let r = (x * x + y * y).sqrt();
