@@ -21,7 +21,9 @@
 
 pub mod mesh;
 pub mod prism;
+pub mod prism_bench;
 pub mod prism_math;
+mod prism_kernel;
 mod prism_mesh;
 pub mod quad_strip;
 pub mod stats;

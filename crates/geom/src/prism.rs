@@ -25,7 +25,7 @@
 //! with no caps and one quad per segment (the `e = 1` quad, which faces away from `c`):
 //! `2P` vertices, `2(P−1)` faces.
 //!
-//! Non-smooth points (see [`FrameWalker`](crate::prism_math::FrameWalker)): a zero-length
+//! Non-smooth points (see [`Frames`](crate::prism_math::Frames)): a zero-length
 //! segment borrows its neighbour's direction and passes no gradient into its own
 //! endpoints; where `p − c` is parallel to `d` (or `p = c`) the reference falls back to one
 //! that continues the previous point's frame, held constant in the backward pass. Away
@@ -47,8 +47,9 @@
 //! assert_eq!(grad.points.len(), 3);
 //! ```
 
-use crate::prism_math::{as_v3, as_v3_mut, frame_backward, segment_index, FrameWalker, Real, V3};
-use crate::prism_mesh::{check_index_range, check_points, check_vector, strand_normals};
+use crate::prism_kernel::{backward_block, backward_block_f32, forward_block, forward_block_f32, Kernel};
+use crate::prism_math::{as_v3, as_v3_mut, Real, V3};
+use crate::prism_mesh::{check_index_range, check_points, check_vector};
 pub use crate::prism_mesh::{Radius, RadiusOf, StrandMesh, StrandMeshError, StrandMeshKind};
 use crate::StrandSet;
 use glam::Vec3;
@@ -128,17 +129,6 @@ pub fn strand_faces(points: usize, sides: usize) -> Vec<[u32; 3]> {
     faces
 }
 
-/// `(cos θ_e, sin θ_e)` for `θ_e = 2πe/K + π/2 + π/K`.
-fn side_angles<T: Real>(sides: usize) -> Vec<(T, T)> {
-    let k = sides as f64;
-    (0..sides)
-        .map(|e| {
-            let th = std::f64::consts::TAU * e as f64 / k + std::f64::consts::FRAC_PI_2 + std::f64::consts::PI / k;
-            (T::from_f64(th.cos()), T::from_f64(th.sin()))
-        })
-        .collect()
-}
-
 fn check_config(cfg: &PrismConfig) -> Result<(), StrandMeshError> {
     if cfg.sides < 2 {
         return Err(StrandMeshError::TooFewSides(cfg.sides));
@@ -188,17 +178,14 @@ pub fn prismatize_into(
         }
     };
     out.ensure_topology(StrandMeshKind::Prism { sides: k }, strands, p, vps, &local_faces, point_of);
-    let c = V3::new(cfg.center.x, cfg.center.y, cfg.center.z);
-    let trig = side_angles::<f32>(k);
+    let kern = Kernel::new(p, k, V3::new(cfg.center.x, cfg.center.y, cfg.center.z));
     let pts = as_v3(points);
     let (pos, nrm) = (as_v3_mut(&mut out.positions), as_v3_mut(&mut out.normals));
     let block = STRANDS_PER_TASK;
     pos.par_chunks_mut(vps * block).zip(nrm.par_chunks_mut(vps * block)).enumerate().for_each(|(b, (pos, nrm))| {
-        for (i, (v, n)) in pos.chunks_exact_mut(vps).zip(nrm.chunks_exact_mut(vps)).enumerate() {
-            let s = b * block + i;
-            strand_vertices(&pts[s * p..(s + 1) * p], c, radius.of(s), &trig, v);
-            strand_normals(v, &local_faces, n);
-        }
+        let first = b * block;
+        let n = pos.len() / vps;
+        forward_block_f32(&kern, radius, first, &pts[first * p..(first + n) * p], pos, Some(nrm));
     });
     Ok(())
 }
@@ -222,9 +209,12 @@ pub fn prism_vertices_generic<T: Real>(
     if out.len() != strands * vps {
         return Err(StrandMeshError::Length { what: "vertex buffer", expected: strands * vps, found: out.len() });
     }
-    let trig = side_angles::<T>(sides);
-    out.par_chunks_mut(vps).enumerate().with_min_len(STRANDS_PER_TASK).for_each(|(s, v)| {
-        strand_vertices(&points[s * p..(s + 1) * p], center, radius.of(s), &trig, v);
+    let kern = Kernel::new(p, sides, center);
+    let block = STRANDS_PER_TASK;
+    out.par_chunks_mut(vps * block).enumerate().for_each(|(b, out)| {
+        let first = b * block;
+        let n = out.len() / vps;
+        forward_block(&kern, radius, first, &points[first * p..(first + n) * p], out, None);
     });
     Ok(())
 }
@@ -257,7 +247,7 @@ pub fn prism_backward_into(
 ) -> Result<(), StrandMeshError> {
     check_config(cfg)?;
     let c = V3::new(cfg.center.x, cfg.center.y, cfg.center.z);
-    prism_backward_generic(
+    backward_impl(
         as_v3(points),
         points_per_strand,
         radius,
@@ -266,6 +256,7 @@ pub fn prism_backward_into(
         as_v3(grad_vertices),
         as_v3_mut(grad_points),
         grad_radius,
+        backward_block_f32,
     )
 }
 
@@ -280,6 +271,33 @@ pub fn prism_backward_generic<T: Real>(
     grad_vertices: &[V3<T>],
     grad_points: &mut [V3<T>],
     grad_radius: &mut [T],
+) -> Result<(), StrandMeshError> {
+    backward_impl(
+        points,
+        points_per_strand,
+        radius,
+        sides,
+        center,
+        grad_vertices,
+        grad_points,
+        grad_radius,
+        backward_block::<T>,
+    )
+}
+
+type BackwardBlock<T> = fn(&Kernel<T>, RadiusOf<T>, usize, &[V3<T>], &[V3<T>], &mut [V3<T>], &mut [T]);
+
+#[allow(clippy::too_many_arguments)]
+fn backward_impl<T: Real>(
+    points: &[V3<T>],
+    points_per_strand: usize,
+    radius: RadiusOf<T>,
+    sides: usize,
+    center: V3<T>,
+    grad_vertices: &[V3<T>],
+    grad_points: &mut [V3<T>],
+    grad_radius: &mut [T],
+    block_fn: BackwardBlock<T>,
 ) -> Result<(), StrandMeshError> {
     if sides < 2 {
         return Err(StrandMeshError::TooFewSides(sides));
@@ -297,81 +315,17 @@ pub fn prism_backward_generic<T: Real>(
             return Err(StrandMeshError::Length { what, expected, found });
         }
     }
-    let trig = side_angles::<T>(sides);
+    let kern = Kernel::new(p, sides, center);
     let block = STRANDS_PER_TASK;
     grad_points.par_chunks_mut(p * block).zip(grad_radius.par_chunks_mut(block)).enumerate().for_each(
         |(b, (gp, gw))| {
-            for (i, (gp, gw)) in gp.chunks_exact_mut(p).zip(gw.iter_mut()).enumerate() {
-                let s = b * block + i;
-                *gw = strand_backward(
-                    &points[s * p..(s + 1) * p],
-                    center,
-                    radius.of(s),
-                    &trig,
-                    &grad_vertices[s * vps..(s + 1) * vps],
-                    gp,
-                );
-            }
+            let first = b * block;
+            let n = gw.len();
+            let pts = &points[first * p..(first + n) * p];
+            block_fn(&kern, radius, first, pts, &grad_vertices[first * vps..(first + n) * vps], gp, gw);
         },
     );
     Ok(())
-}
-
-/// One strand's vertices (`out.len() == vertices_per_strand(P, K)`).
-#[inline(always)]
-fn strand_vertices<T: Real>(pts: &[V3<T>], c: V3<T>, w: T, trig: &[(T, T)], out: &mut [V3<T>]) {
-    let (p, k) = (pts.len(), trig.len());
-    let mut walker = FrameWalker::new(pts, |j| pts[j] - c);
-    let (side, caps) = out.split_at_mut(p * k);
-    for (j, row) in side.chunks_exact_mut(k).enumerate() {
-        let pj = pts[j];
-        let f = walker.frame(pts, j, pj - c);
-        let (wn, wb) = (f.n * w, f.u.cross(f.n) * w);
-        for (v, &(co, si)) in row.iter_mut().zip(trig) {
-            *v = pj + wn * co + wb * si;
-        }
-    }
-    if let [c0, c1] = caps {
-        *c0 = pts[0];
-        *c1 = pts[p - 1];
-    }
-}
-
-/// One strand's backward pass; writes dL/dpoints into `gp` and returns dL/dw.
-#[inline(always)]
-fn strand_backward<T: Real>(pts: &[V3<T>], c: V3<T>, w: T, trig: &[(T, T)], g: &[V3<T>], gp: &mut [V3<T>]) -> T {
-    let (p, k) = (pts.len(), trig.len());
-    gp.fill(V3::zero());
-    let mut walker = FrameWalker::new(pts, |j| pts[j] - c);
-    let mut gw = T::ZERO;
-    for j in 0..p {
-        let pj = pts[j];
-        let f = walker.frame(pts, j, pj - c);
-        let b = f.u.cross(f.n);
-        // v = p + w (cos θ n + sin θ b): collect Σg, Σ cos θ g, Σ sin θ g over the ring.
-        let (mut s0, mut sc, mut ss) = (V3::zero(), V3::zero(), V3::zero());
-        for (&gv, &(co, si)) in g[j * k..(j + 1) * k].iter().zip(trig) {
-            s0 += gv;
-            sc += gv * co;
-            ss += gv * si;
-        }
-        gw += f.n.dot(sc) + b.dot(ss);
-        let (g_n, g_b) = (sc * w, ss * w);
-        // b = u × n.
-        let g_u = f.n.cross(g_b);
-        let g_n = g_n + g_b.cross(f.u);
-        let (g_d, g_r) = frame_backward(&f, g_n, g_u);
-        // r = p_j − c; d = p_{s+1} − p_s.
-        gp[j] += s0 + g_r;
-        let s = segment_index(j, p);
-        gp[s + 1] += g_d;
-        gp[s] -= g_d;
-    }
-    if g.len() == p * k + 2 {
-        gp[0] += g[p * k];
-        gp[p - 1] += g[p * k + 1];
-    }
-    gw
 }
 
 #[cfg(test)]

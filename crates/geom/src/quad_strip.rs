@@ -25,7 +25,7 @@
 //! assert!(mesh.normals()[0].z > 0.9);
 //! ```
 
-use crate::prism_math::{as_v3, as_v3_mut, frame_backward, segment_index, FrameWalker, Real, V3};
+use crate::prism_math::{as_v3, as_v3_mut, frame_backward, segment_index, Frames, Real, Reference, V3};
 use crate::prism_mesh::{check_index_range, check_points, check_vector, strand_normals};
 use crate::prism_mesh::{Radius, RadiusOf, StrandMesh, StrandMeshError, StrandMeshKind};
 use glam::Vec3;
@@ -169,24 +169,24 @@ pub fn quad_strip_backward_generic<T: Real>(
 #[inline(always)]
 fn strand_vertices<T: Real>(pts: &[V3<T>], view: V3<T>, w: T, out: &mut [V3<T>]) {
     // b = normalize(u × view) = normalize(r × u) with r = −view.
-    let r = -view;
-    let mut walker = FrameWalker::new(pts, |_| r);
+    let mut frames = Frames::new(pts.len());
+    frames.compute(pts, Reference::Fixed(-view));
     for (j, pair) in out.chunks_exact_mut(2).enumerate() {
-        let f = walker.frame(pts, j, r);
-        pair[0] = pts[j] + f.n * w;
-        pair[1] = pts[j] - f.n * w;
+        let n = frames.get(j).n;
+        pair[0] = pts[j] + n * w;
+        pair[1] = pts[j] - n * w;
     }
 }
 
 #[inline(always)]
 fn strand_backward<T: Real>(pts: &[V3<T>], view: V3<T>, w: T, g: &[V3<T>], gp: &mut [V3<T>]) -> T {
     let p = pts.len();
-    let r = -view;
     gp.fill(V3::zero());
-    let mut walker = FrameWalker::new(pts, |_| r);
+    let mut frames = Frames::new(p);
+    frames.compute(pts, Reference::Fixed(-view));
     let mut gw = T::ZERO;
     for j in 0..p {
-        let f = walker.frame(pts, j, r);
+        let f = frames.get(j);
         let (g0, g1) = (g[2 * j], g[2 * j + 1]);
         let diff = g0 - g1;
         gw += f.n.dot(diff);

@@ -1,6 +1,127 @@
-//! `strandhead bench ...`: micro-benchmarks printing one JSON line each.
+//! `strandhead bench ...`: micro-benchmarks, each printing one JSON line on stdout.
+//!
+//! To add a benchmark: a variant of [`BenchCommand`] with its own `clap::Args` struct, a
+//! `run_<name>` function that prints one JSON line, and a match arm in [`run`]. Shared
+//! helpers: [`median_ms`] (timing) and [`print_json`].
+
+use anyhow::bail;
+use glam::Vec3;
+use serde_json::json;
+use std::time::Instant;
+use strandhead_geom::prism::{self, PrismConfig, Radius, StrandMesh};
+use strandhead_geom::prism_bench::{copy_bandwidth_gbs, synthetic_groom, SYNTHETIC_CENTER};
+
 #[derive(clap::Subcommand)]
-pub enum BenchCommand {}
+pub enum BenchCommand {
+    /// Differentiable prismatization, forward and backward, on a seeded synthetic groom.
+    /// forward_ms is the steady state of an optimisation loop: positions and normals
+    /// rewritten into a reused mesh (faces and ids are built once, before timing);
+    /// backward_ms maps dL/dvertices to dL/dpoints and dL/dradius.
+    Prism(PrismArgs),
+    /// Memory copy bandwidth (read + written bytes per second, all cores): the
+    /// denominator of the kernels' memory-bandwidth floor.
+    Copy(CopyArgs),
+}
+
+#[derive(clap::Args)]
+pub struct PrismArgs {
+    #[arg(long, default_value_t = 3000)]
+    pub strands: usize,
+    #[arg(long, default_value_t = 100)]
+    pub points: usize,
+    #[arg(long, default_value_t = 4)]
+    pub sides: usize,
+    /// Timed runs of each pass (the median is reported).
+    #[arg(long, default_value_t = 31, value_parser = clap::value_parser!(u32).range(20..=10_000))]
+    pub runs: u32,
+    /// Seed of the synthetic groom.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+#[derive(clap::Args)]
+pub struct CopyArgs {
+    /// Buffer size in MiB (keep it well above the last-level cache).
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u64).range(1..=8192))]
+    pub mib: u64,
+    #[arg(long, default_value_t = 21, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub runs: u32,
+}
+
 pub fn run(c: BenchCommand) -> anyhow::Result<()> {
-    match c {}
+    match c {
+        BenchCommand::Prism(a) => run_prism(a),
+        BenchCommand::Copy(a) => run_copy(a),
+    }
+}
+
+/// Median wall time of `runs` calls of `f`, in milliseconds (after one warm-up call).
+pub fn median_ms(runs: u32, mut f: impl FnMut() -> anyhow::Result<()>) -> anyhow::Result<f64> {
+    f()?;
+    let mut t = Vec::with_capacity(runs as usize);
+    for _ in 0..runs {
+        let start = Instant::now();
+        f()?;
+        t.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+    t.sort_by(f64::total_cmp);
+    Ok(t[t.len() / 2])
+}
+
+/// Prints one JSON value on one line.
+pub fn print_json(v: &serde_json::Value) {
+    println!("{v}");
+}
+
+/// Vertex count above which the benchmark refuses (about 1.2 GB of positions and normals).
+const MAX_BENCH_VERTICES: usize = 50_000_000;
+
+fn run_prism(a: PrismArgs) -> anyhow::Result<()> {
+    if a.strands == 0 || a.points < 2 || a.sides < 2 {
+        bail!("need --strands ≥ 1, --points ≥ 2, --sides ≥ 2 (got {}, {}, {})", a.strands, a.points, a.sides);
+    }
+    let per_strand = prism::vertices_per_strand(a.points, a.sides);
+    if a.strands.saturating_mul(per_strand) > MAX_BENCH_VERTICES {
+        bail!("{} strands × {per_strand} vertices exceeds the benchmark limit of {MAX_BENCH_VERTICES}", a.strands);
+    }
+    let hair = synthetic_groom(a.strands, a.points, a.seed);
+    let cfg = PrismConfig { sides: a.sides, center: SYNTHETIC_CENTER };
+    let radius = Radius::Uniform(0.001);
+    let mut mesh = StrandMesh::new();
+    let forward_ms =
+        median_ms(a.runs, || Ok(prism::prismatize_into(hair.points(), a.points, radius, &cfg, &mut mesh)?))?;
+    // A deterministic upstream gradient with every vertex non-zero.
+    let grad_v: Vec<Vec3> =
+        (0..mesh.positions().len()).map(|i| Vec3::new((i % 7) as f32 - 3.0, 1.0, (i % 5) as f32 - 2.0)).collect();
+    let mut grad_p = vec![Vec3::ZERO; hair.num_points()];
+    let mut grad_w = vec![0.0f32; a.strands];
+    let backward_ms = median_ms(a.runs, || {
+        Ok(prism::prism_backward_into(hair.points(), a.points, radius, &cfg, &grad_v, &mut grad_p, &mut grad_w)?)
+    })?;
+    if !grad_p.iter().all(|g| g.is_finite()) {
+        bail!("backward produced non-finite gradients");
+    }
+    print_json(&json!({
+        "strands": a.strands,
+        "points": a.points,
+        "sides": a.sides,
+        "forward_ms": round3(forward_ms),
+        "backward_ms": round3(backward_ms),
+    }));
+    Ok(())
+}
+
+fn run_copy(a: CopyArgs) -> anyhow::Result<()> {
+    let bytes = (a.mib as usize) << 20;
+    let gbs = copy_bandwidth_gbs(bytes, a.runs as usize);
+    print_json(&json!({ "bytes": bytes, "threads": rayon_threads(), "copy_gb_s": round3(gbs) }));
+    Ok(())
+}
+
+fn rayon_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+fn round3(x: f64) -> f64 {
+    (x * 1e3).round() / 1e3
 }

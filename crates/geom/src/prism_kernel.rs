@@ -1,0 +1,532 @@
+//! The prismatization hot loops, shared by the `f32` and `f64` entry points of
+//! [`crate::prism`]: one strand at a time through structure-of-arrays scratch (frames per
+//! point, vertex rows per side), so every stage is a straight loop over the strand's
+//! points that the compiler vectorizes; blocks of strands go to rayon tasks, each with its
+//! own scratch allocated once per block. On x86_64 with AVX2 the `f32` blocks run in a
+//! function compiled for AVX2 (chosen at run time); the code is the same.
+//!
+//! Scratch layout: "rows" of `P` values, row `3e + axis` holding coordinate `axis` of side
+//! `e` at every point, which transposes to the output's point-major order in 4×4 blocks.
+
+use crate::prism_math::{frame_backward, Frames, Real, Reference, V3};
+use crate::prism_mesh::RadiusOf;
+
+/// The fixed parameters of one prismatization call.
+pub(crate) struct Kernel<T> {
+    pub p: usize,
+    pub k: usize,
+    pub center: V3<T>,
+    /// `(cos θ_e, sin θ_e)`.
+    pub trig: Vec<(T, T)>,
+}
+
+impl<T: Real> Kernel<T> {
+    pub fn new(p: usize, k: usize, center: V3<T>) -> Self {
+        let kf = k as f64;
+        let trig = (0..k)
+            .map(|e| {
+                let th =
+                    std::f64::consts::TAU * e as f64 / kf + std::f64::consts::FRAC_PI_2 + std::f64::consts::PI / kf;
+                (T::from_f64(th.cos()), T::from_f64(th.sin()))
+            })
+            .collect();
+        Self { p, k, center, trig }
+    }
+
+    /// Vertices per strand (side rings, then two caps for K ≥ 3).
+    pub fn vps(&self) -> usize {
+        self.p * self.k + if self.k >= 3 { 2 } else { 0 }
+    }
+
+    /// Is side quad `e` (between sides e and e+1) part of the mesh? (K = 2: only e = 1.)
+    #[inline(always)]
+    fn has_quad(&self, e: usize) -> bool {
+        self.k >= 3 || e == 1
+    }
+}
+
+/// Per-task scratch of the forward pass.
+pub(crate) struct ForwardScratch<T> {
+    frames: Frames<T>,
+    /// w·n and w·(u × n), 6 rows.
+    offsets: Vec<T>,
+    /// Vertex rows, 3K × P.
+    verts: Vec<T>,
+    /// Twice-area normals of the two triangles of each side quad, 3K rows × (P + 1) with a
+    /// zero at each end so every vertex sums the same six terms.
+    t1: Vec<T>,
+    t2: Vec<T>,
+    /// Vertex normal rows, 3K × P.
+    normals: Vec<T>,
+}
+
+impl<T: Real> ForwardScratch<T> {
+    pub fn new(kern: &Kernel<T>) -> Self {
+        let (p, k) = (kern.p, kern.k);
+        Self {
+            frames: Frames::new(p),
+            offsets: vec![T::ZERO; 6 * p],
+            verts: vec![T::ZERO; 3 * k * p],
+            t1: vec![T::ZERO; 3 * k * (p + 1)],
+            t2: vec![T::ZERO; 3 * k * (p + 1)],
+            normals: vec![T::ZERO; 3 * k * p],
+        }
+    }
+}
+
+/// Forward pass of strands `first..first + n` (`pts`: their points; `out_v`, `out_n`: their
+/// vertices and normals). Normals are skipped when `out_n` is `None`.
+#[inline(always)]
+pub(crate) fn forward_block<T: Real>(
+    kern: &Kernel<T>,
+    radius: RadiusOf<T>,
+    first: usize,
+    pts: &[V3<T>],
+    out_v: &mut [V3<T>],
+    mut out_n: Option<&mut [V3<T>]>,
+) {
+    let (p, vps) = (kern.p, kern.vps());
+    let mut sc = ForwardScratch::new(kern);
+    for (i, (strand, v)) in pts.chunks_exact(p).zip(out_v.chunks_exact_mut(vps)).enumerate() {
+        let n = out_n.as_deref_mut().map(|n| &mut n[i * vps..(i + 1) * vps]);
+        forward_strand(kern, radius.of(first + i), strand, &mut sc, v, n);
+    }
+}
+
+#[inline(always)]
+fn vrow<T>(buf: &[T], e: usize, p: usize) -> [&[T]; 3] {
+    [row(buf, 3 * e, p), row(buf, 3 * e + 1, p), row(buf, 3 * e + 2, p)]
+}
+
+#[inline(always)]
+fn row<T>(buf: &[T], r: usize, len: usize) -> &[T] {
+    &buf[r * len..(r + 1) * len]
+}
+
+#[inline(always)]
+fn forward_strand<T: Real>(
+    kern: &Kernel<T>,
+    w: T,
+    pts: &[V3<T>],
+    sc: &mut ForwardScratch<T>,
+    out_v: &mut [V3<T>],
+    out_n: Option<&mut [V3<T>]>,
+) {
+    let (p, k) = (kern.p, kern.k);
+    let f = &mut sc.frames;
+    f.compute(pts, Reference::FromCenter(kern.center));
+    // Offsets w·n and w·b with b = u × n.
+    {
+        let (o, rest) = sc.offsets.split_at_mut(3 * p);
+        let (onx, o) = o.split_at_mut(p);
+        let (ony, onz) = o.split_at_mut(p);
+        let (obx, rest) = rest.split_at_mut(p);
+        let (oby, obz) = rest.split_at_mut(p);
+        ring_offsets(f, w, onx, ony, onz, obx, oby, obz);
+    }
+    // Vertex rows: v[j,e] = p_j + cos θ_e·w n_j + sin θ_e·w b_j.
+    for (e, &(co, si)) in kern.trig.iter().enumerate() {
+        for axis in 0..3 {
+            let pa = match axis {
+                0 => &f.px[..p],
+                1 => &f.py[..p],
+                _ => &f.pz[..p],
+            };
+            let on = row(&sc.offsets, axis, p);
+            let ob = row(&sc.offsets, 3 + axis, p);
+            let dst = &mut sc.verts[(3 * e + axis) * p..(3 * e + axis + 1) * p];
+            for j in 0..p {
+                dst[j] = pa[j] + on[j] * co + ob[j] * si;
+            }
+        }
+    }
+    T::interleave_rows(&sc.verts, 3 * k, p, flat_mut(&mut out_v[..p * k]));
+    if k >= 3 {
+        out_v[p * k] = pts[0];
+        out_v[p * k + 1] = pts[p - 1];
+    }
+    if let Some(out_n) = out_n {
+        strand_normals(kern, pts, sc, out_n);
+    }
+}
+
+/// Area-weighted vertex normals of one strand from the vertex rows in `sc.verts`.
+#[inline(always)]
+fn strand_normals<T: Real>(kern: &Kernel<T>, pts: &[V3<T>], sc: &mut ForwardScratch<T>, out_n: &mut [V3<T>]) {
+    let (p, k) = (kern.p, kern.k);
+    let q = p + 1;
+    // Triangle normals of quad (j, e): A = v[j,e], B = v[j,e+1], C = v[j+1,e], D = v[j+1,e+1];
+    // T1 = (B − A) × (C − A), T2 = (D − B) × (C − B), stored at index j + 1.
+    for e in 0..k {
+        let (t1, t2) = (&mut sc.t1[3 * e * q..3 * (e + 1) * q], &mut sc.t2[3 * e * q..3 * (e + 1) * q]);
+        if !kern.has_quad(e) {
+            t1.fill(T::ZERO);
+            t2.fill(T::ZERO);
+            continue;
+        }
+        let [ax, ay, az] = vrow(&sc.verts, e, p);
+        let [bx, by, bz] = vrow(&sc.verts, (e + 1) % k, p);
+        let (t1x, t1) = t1.split_at_mut(q);
+        let (t1y, t1z) = t1.split_at_mut(q);
+        let (t2x, t2) = t2.split_at_mut(q);
+        let (t2y, t2z) = t2.split_at_mut(q);
+        quad_normals(ax, ay, az, bx, by, bz, t1x, t1y, t1z, t2x, t2y, t2z);
+        for t in [t1x, t1y, t1z, t2x, t2y, t2z] {
+            t[0] = T::ZERO;
+            t[p] = T::ZERO;
+        }
+    }
+    // v[j,e] touches T1(j,e) as A, T1 and T2 of (j,e−1) as B, T1 and T2 of (j−1,e) as C,
+    // and T2(j−1,e−1) as D.
+    for e in 0..k {
+        let em = (e + k - 1) % k;
+        for axis in 0..3 {
+            let t1e = row(&sc.t1, 3 * e + axis, q);
+            let t2e = row(&sc.t2, 3 * e + axis, q);
+            let t1m = row(&sc.t1, 3 * em + axis, q);
+            let t2m = row(&sc.t2, 3 * em + axis, q);
+            let dst = &mut sc.normals[(3 * e + axis) * p..(3 * e + axis + 1) * p];
+            for j in 0..p {
+                dst[j] = t1e[j + 1] + t1m[j + 1] + t2m[j + 1] + t1e[j] + t2e[j] + t2m[j];
+            }
+        }
+    }
+    // Caps: fans (C0, v[0,e+1], v[0,e]) and (C1, v[last,e], v[last,e+1]).
+    let (mut c0n, mut c1n) = (V3::zero(), V3::zero());
+    if k >= 3 {
+        let last = p - 1;
+        let at = |buf: &[T], j: usize, e: usize| {
+            V3::new(buf[3 * e * p + j], buf[(3 * e + 1) * p + j], buf[(3 * e + 2) * p + j])
+        };
+        let add = |buf: &mut [T], j: usize, e: usize, n: V3<T>| {
+            buf[3 * e * p + j] += n.x;
+            buf[(3 * e + 1) * p + j] += n.y;
+            buf[(3 * e + 2) * p + j] += n.z;
+        };
+        for e in 0..k {
+            let e1 = (e + 1) % k;
+            let (c0, c1) = (pts[0], pts[last]);
+            let n0 = (at(&sc.verts, 0, e1) - c0).cross(at(&sc.verts, 0, e) - c0);
+            let n1 = (at(&sc.verts, last, e) - c1).cross(at(&sc.verts, last, e1) - c1);
+            c0n += n0;
+            c1n += n1;
+            for (j, ee, n) in [(0, e, n0), (0, e1, n0), (last, e, n1), (last, e1, n1)] {
+                add(&mut sc.normals, j, ee, n);
+            }
+        }
+    }
+    for e in 0..k {
+        let (nx, rest) = sc.normals[3 * e * p..3 * (e + 1) * p].split_at_mut(p);
+        let (ny, nz) = rest.split_at_mut(p);
+        normalize_rows(nx, ny, nz);
+    }
+    T::interleave_rows(&sc.normals, 3 * k, p, flat_mut(&mut out_n[..p * k]));
+    if k >= 3 {
+        out_n[p * k] = c0n.normalize_or_zero();
+        out_n[p * k + 1] = c1n.normalize_or_zero();
+    }
+}
+
+/// Per-task scratch of the backward pass.
+pub(crate) struct BackwardScratch<T> {
+    frames: Frames<T>,
+    /// dL/dv rows, 3K × P.
+    grad: Vec<T>,
+    /// Σ_e g, Σ_e cos θ_e g, Σ_e sin θ_e g: 9 rows.
+    sums: Vec<T>,
+    /// dL/dd per point (3 rows), the point's own terms (3 rows), radius terms (1 row).
+    work: Vec<T>,
+}
+
+impl<T: Real> BackwardScratch<T> {
+    pub fn new(kern: &Kernel<T>) -> Self {
+        let (p, k) = (kern.p, kern.k);
+        Self {
+            frames: Frames::new(p),
+            grad: vec![T::ZERO; 3 * k * p],
+            sums: vec![T::ZERO; 9 * p],
+            work: vec![T::ZERO; 7 * p],
+        }
+    }
+}
+
+/// Backward pass of strands `first..first + n`: `g` their dL/dvertices, `gp` their
+/// dL/dpoints (overwritten), `gw` their dL/dradius (overwritten).
+#[inline(always)]
+pub(crate) fn backward_block<T: Real>(
+    kern: &Kernel<T>,
+    radius: RadiusOf<T>,
+    first: usize,
+    pts: &[V3<T>],
+    g: &[V3<T>],
+    gp: &mut [V3<T>],
+    gw: &mut [T],
+) {
+    let (p, vps) = (kern.p, kern.vps());
+    let mut sc = BackwardScratch::new(kern);
+    for (i, ((strand, gp), gw)) in pts.chunks_exact(p).zip(gp.chunks_exact_mut(p)).zip(gw.iter_mut()).enumerate() {
+        *gw = backward_strand(kern, radius.of(first + i), strand, &g[i * vps..(i + 1) * vps], &mut sc, gp);
+    }
+}
+
+#[inline(always)]
+fn backward_strand<T: Real>(
+    kern: &Kernel<T>,
+    w: T,
+    pts: &[V3<T>],
+    g: &[V3<T>],
+    sc: &mut BackwardScratch<T>,
+    gp: &mut [V3<T>],
+) -> T {
+    let (p, k) = (kern.p, kern.k);
+    sc.frames.compute(pts, Reference::FromCenter(kern.center));
+    T::deinterleave_rows(flat(&g[..p * k]), 3 * k, p, &mut sc.grad);
+    // Ring sums, row by row: s0 (rows 0–2), sc (3–5), ss (6–8).
+    for (e, &(co, si)) in kern.trig.iter().enumerate() {
+        for axis in 0..3 {
+            let src = row(&sc.grad, 3 * e + axis, p);
+            let (s0, rest) = sc.sums.split_at_mut(3 * p);
+            let (scs, sss) = rest.split_at_mut(3 * p);
+            let s0 = &mut s0[axis * p..(axis + 1) * p];
+            let scs = &mut scs[axis * p..(axis + 1) * p];
+            let sss = &mut sss[axis * p..(axis + 1) * p];
+            ring_sums(e == 0, co, si, src, s0, scs, sss);
+        }
+    }
+    // Per point: v = p + w (cos θ n + sin θ b), b = u × n, n and u from the frame.
+    {
+        let f = &sc.frames;
+        let s = |r: usize| row(&sc.sums, r, p);
+        let (s0x, s0y, s0z, scx, scy, scz, ssx, ssy, ssz) = (s(0), s(1), s(2), s(3), s(4), s(5), s(6), s(7), s(8));
+        let (gd, rest) = sc.work.split_at_mut(3 * p);
+        let (gdx, gd) = gd.split_at_mut(p);
+        let (gdy, gdz) = gd.split_at_mut(p);
+        let (own, gwt) = rest.split_at_mut(3 * p);
+        let (ox, own) = own.split_at_mut(p);
+        let (oy, oz) = own.split_at_mut(p);
+        point_backward(f, w, [s0x, s0y, s0z, scx, scy, scz, ssx, ssy, ssz], gdx, gdy, gdz, ox, oy, oz, gwt);
+    }
+    // d_j = p_{j+1} − p_j for j < P−1; the last point reuses d_{P−2}.
+    let (gd, rest) = sc.work.split_at(3 * p);
+    let (own, gwt) = rest.split_at(3 * p);
+    let d = |j: usize| V3::new(gd[j], gd[p + j], gd[2 * p + j]);
+    for (j, out) in gp.iter_mut().enumerate() {
+        *out = V3::new(own[j], own[p + j], own[2 * p + j]);
+    }
+    for j in 0..p - 1 {
+        gp[j + 1] += d(j);
+        gp[j] -= d(j);
+    }
+    gp[p - 1] += d(p - 1);
+    gp[p - 2] -= d(p - 1);
+    if k >= 3 {
+        gp[0] += g[p * k];
+        gp[p - 1] += g[p * k + 1];
+    }
+    gwt.iter().fold(T::ZERO, |a, &b| a + b)
+}
+
+// The loops below are separate functions so that every output slice is its own `&mut`
+// parameter: after inlining, the compiler still knows they do not alias and vectorizes
+// without run-time overlap checks (which it otherwise hoists over the whole strand, where
+// the rows of one buffer do interleave, and then always takes the scalar path).
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn ring_offsets<T: Real>(
+    f: &Frames<T>,
+    w: T,
+    onx: &mut [T],
+    ony: &mut [T],
+    onz: &mut [T],
+    obx: &mut [T],
+    oby: &mut [T],
+    obz: &mut [T],
+) {
+    let p = f.len();
+    let (ux, uy, uz, nx, ny, nz) = (&f.ux[..p], &f.uy[..p], &f.uz[..p], &f.nx[..p], &f.ny[..p], &f.nz[..p]);
+    let (onx, ony, onz, obx, oby, obz) =
+        (&mut onx[..p], &mut ony[..p], &mut onz[..p], &mut obx[..p], &mut oby[..p], &mut obz[..p]);
+    for j in 0..p {
+        let (u, n) = (V3::new(ux[j], uy[j], uz[j]), V3::new(nx[j], ny[j], nz[j]));
+        let b = u.cross(n);
+        (onx[j], ony[j], onz[j]) = (n.x * w, n.y * w, n.z * w);
+        (obx[j], oby[j], obz[j]) = (b.x * w, b.y * w, b.z * w);
+    }
+}
+
+/// Twice-area normals of the two triangles of every quad of one side, written at j + 1.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn quad_normals<T: Real>(
+    ax: &[T],
+    ay: &[T],
+    az: &[T],
+    bx: &[T],
+    by: &[T],
+    bz: &[T],
+    t1x: &mut [T],
+    t1y: &mut [T],
+    t1z: &mut [T],
+    t2x: &mut [T],
+    t2y: &mut [T],
+    t2z: &mut [T],
+) {
+    let p = ax.len();
+    let (ay, az, bx, by, bz) = (&ay[..p], &az[..p], &bx[..p], &by[..p], &bz[..p]);
+    let (t1x, t1y, t1z, t2x, t2y, t2z) = (
+        &mut t1x[..p + 1],
+        &mut t1y[..p + 1],
+        &mut t1z[..p + 1],
+        &mut t2x[..p + 1],
+        &mut t2y[..p + 1],
+        &mut t2z[..p + 1],
+    );
+    for j in 0..p - 1 {
+        let a = V3::new(ax[j], ay[j], az[j]);
+        let b = V3::new(bx[j], by[j], bz[j]);
+        let c = V3::new(ax[j + 1], ay[j + 1], az[j + 1]);
+        let d = V3::new(bx[j + 1], by[j + 1], bz[j + 1]);
+        let n1 = (b - a).cross(c - a);
+        let n2 = (d - b).cross(c - b);
+        (t1x[j + 1], t1y[j + 1], t1z[j + 1]) = (n1.x, n1.y, n1.z);
+        (t2x[j + 1], t2y[j + 1], t2z[j + 1]) = (n2.x, n2.y, n2.z);
+    }
+}
+
+#[inline(always)]
+fn normalize_rows<T: Real>(nx: &mut [T], ny: &mut [T], nz: &mut [T]) {
+    let p = nx.len();
+    let (ny, nz) = (&mut ny[..p], &mut nz[..p]);
+    for j in 0..p {
+        let n = V3::new(nx[j], ny[j], nz[j]).normalize_or_zero();
+        (nx[j], ny[j], nz[j]) = (n.x, n.y, n.z);
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn ring_sums<T: Real>(first: bool, co: T, si: T, src: &[T], s0: &mut [T], sc: &mut [T], ss: &mut [T]) {
+    let p = src.len();
+    let (s0, sc, ss) = (&mut s0[..p], &mut sc[..p], &mut ss[..p]);
+    if first {
+        for j in 0..p {
+            (s0[j], sc[j], ss[j]) = (src[j], src[j] * co, src[j] * si);
+        }
+    } else {
+        for j in 0..p {
+            s0[j] += src[j];
+            sc[j] += src[j] * co;
+            ss[j] += src[j] * si;
+        }
+    }
+}
+
+/// Per point: v = p + w (cos θ n + sin θ b), b = u × n, n and u from the frame; writes
+/// dL/dd (`gd*`), the point's own terms (`o*`: Σg + dL/dr) and the radius terms (`gwt`).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn point_backward<T: Real>(
+    f: &Frames<T>,
+    w: T,
+    sums: [&[T]; 9],
+    gdx: &mut [T],
+    gdy: &mut [T],
+    gdz: &mut [T],
+    ox: &mut [T],
+    oy: &mut [T],
+    oz: &mut [T],
+    gwt: &mut [T],
+) {
+    let p = f.len();
+    let f = f.rows();
+    let [s0x, s0y, s0z, scx, scy, scz, ssx, ssy, ssz] = sums.map(|s| &s[..p]);
+    let (gdx, gdy, gdz, ox, oy, oz, gwt) =
+        (&mut gdx[..p], &mut gdy[..p], &mut gdz[..p], &mut ox[..p], &mut oy[..p], &mut oz[..p], &mut gwt[..p]);
+    for j in 0..p {
+        let fr = f.get(j);
+        let b = fr.u.cross(fr.n);
+        let sum_c = V3::new(scx[j], scy[j], scz[j]);
+        let sum_s = V3::new(ssx[j], ssy[j], ssz[j]);
+        gwt[j] = fr.n.dot(sum_c) + b.dot(sum_s);
+        let g_b = sum_s * w;
+        let g_u = fr.n.cross(g_b);
+        let g_n = sum_c * w + g_b.cross(fr.u);
+        let (g_d, g_r) = frame_backward(&fr, g_n, g_u);
+        (gdx[j], gdy[j], gdz[j]) = (g_d.x, g_d.y, g_d.z);
+        // r = p_j − c.
+        (ox[j], oy[j], oz[j]) = (s0x[j] + g_r.x, s0y[j] + g_r.y, s0z[j] + g_r.z);
+    }
+}
+
+#[inline(always)]
+fn flat<T>(v: &[V3<T>]) -> &[T] {
+    // SAFETY: V3<T> is #[repr(C)] of three T with no padding.
+    unsafe { std::slice::from_raw_parts(v.as_ptr() as *const T, v.len() * 3) }
+}
+
+#[inline(always)]
+fn flat_mut<T>(v: &mut [V3<T>]) -> &mut [T] {
+    // SAFETY: as in `flat`; the borrow is carried over.
+    unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr() as *mut T, v.len() * 3) }
+}
+
+/// [`forward_block`] in `f32`, in an AVX2 build of the same code where the CPU has it.
+pub(crate) fn forward_block_f32(
+    kern: &Kernel<f32>,
+    radius: RadiusOf<f32>,
+    first: usize,
+    pts: &[V3<f32>],
+    out_v: &mut [V3<f32>],
+    out_n: Option<&mut [V3<f32>]>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[target_feature(enable = "avx2")]
+        unsafe fn avx2(
+            kern: &Kernel<f32>,
+            radius: RadiusOf<f32>,
+            first: usize,
+            pts: &[V3<f32>],
+            out_v: &mut [V3<f32>],
+            out_n: Option<&mut [V3<f32>]>,
+        ) {
+            forward_block(kern, radius, first, pts, out_v, out_n)
+        }
+        // SAFETY: the CPU supports AVX2 (checked above).
+        unsafe { avx2(kern, radius, first, pts, out_v, out_n) };
+        return;
+    }
+    forward_block(kern, radius, first, pts, out_v, out_n)
+}
+
+/// [`backward_block`] in `f32`, in an AVX2 build of the same code where the CPU has it.
+pub(crate) fn backward_block_f32(
+    kern: &Kernel<f32>,
+    radius: RadiusOf<f32>,
+    first: usize,
+    pts: &[V3<f32>],
+    g: &[V3<f32>],
+    gp: &mut [V3<f32>],
+    gw: &mut [f32],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[target_feature(enable = "avx2")]
+        unsafe fn avx2(
+            kern: &Kernel<f32>,
+            radius: RadiusOf<f32>,
+            first: usize,
+            pts: &[V3<f32>],
+            g: &[V3<f32>],
+            gp: &mut [V3<f32>],
+            gw: &mut [f32],
+        ) {
+            backward_block(kern, radius, first, pts, g, gp, gw)
+        }
+        // SAFETY: the CPU supports AVX2 (checked above).
+        unsafe { avx2(kern, radius, first, pts, g, gp, gw) };
+        return;
+    }
+    backward_block(kern, radius, first, pts, g, gp, gw)
+}
