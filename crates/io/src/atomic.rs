@@ -32,15 +32,15 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
         drop(f);
         std::fs::rename(&tmp, path)
     })();
-    result.map_err(|source| {
+    result.map_err(|cause| {
         let _ = std::fs::remove_file(&tmp);
-        IoError::Os { path: path.to_path_buf(), source }
+        IoError::Os { path: path.to_path_buf(), cause }
     })
 }
 
 /// Reads a whole file, with an error naming the path.
 pub fn read_file(path: &Path) -> Result<Vec<u8>, IoError> {
-    std::fs::read(path).map_err(|source| IoError::Os { path: path.to_path_buf(), source })
+    std::fs::read(path).map_err(|cause| IoError::Os { path: path.to_path_buf(), cause })
 }
 
 #[cfg(test)]

@@ -40,12 +40,10 @@ impl fmt::Display for Location {
 #[derive(Debug, thiserror::Error)]
 pub enum IoError {
     /// The operating system refused to open, read, write or rename a path.
-    #[error("{}: {source}", path.display())]
-    Os {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    /// (The OS error is part of the message rather than a `source()`, so error chains do
+    /// not print it twice.)
+    #[error("{}: {cause}", path.display())]
+    Os { path: PathBuf, cause: std::io::Error },
     /// The file's contents are malformed.
     #[error("{file}: {at}: {message}")]
     Format { file: String, at: Location, message: String },

@@ -30,7 +30,7 @@ mod tests {
 
     #[test]
     fn round_trips_bit_exactly() {
-        let samples = [0.0f32, -0.0, 1.0, 1.7, -0.123456789, 1e-7, 3.4028235e38, f32::MIN_POSITIVE, 1e-45, 123456.78];
+        let samples = [0.0f32, -0.0, 1.0, 1.7, -0.12345679, 1e-7, 3.4028235e38, f32::MIN_POSITIVE, 1e-45, 123456.78];
         for v in samples {
             let s = f32_str(v);
             assert_eq!(s.parse::<f32>().unwrap().to_bits(), v.to_bits(), "{v} -> {s}");

@@ -66,8 +66,11 @@ impl Groom {
         };
         if let Some(c) = &self.colors {
             check_len("colors", c.rgb.len())?;
-            if let Some(i) = c.rgb.iter().position(|v| v.iter().any(|x| !x.is_finite())) {
-                return Err(IoError::invalid(file, format!("colour of strand {i} is not finite")));
+            // Checked after conversion too: huge sRGB values overflow to infinity in linear.
+            let bad =
+                |v: &[f32; 3]| v.iter().chain(&convert_rgb(*v, c.space, ColorSpace::Linear)).any(|x| !x.is_finite());
+            if let Some(i) = c.rgb.iter().position(bad) {
+                return Err(IoError::invalid(file, format!("colour of strand {i} is not finite (in linear RGB)")));
             }
         }
         if let Some(w) = &self.widths {

@@ -107,6 +107,12 @@ pub fn encode_mesh(mesh: &TriMesh, extras: &MeshExtras<'_>, name: &str) -> Resul
     Ok(out.into_bytes())
 }
 
+/// One `f` statement: its corners as (vertex, optional normal) indices, and its group.
+struct Face {
+    corners: Vec<(u32, Option<u32>)>,
+    group: Option<u32>,
+}
+
 /// What one pass over an OBJ file collects.
 #[derive(Default)]
 struct ObjContent {
@@ -114,8 +120,7 @@ struct ObjContent {
     colors: Vec<[f32; 3]>,
     colors_on_all: bool,
     normals: Vec<Vec3>,
-    /// Corners of each face: (vertex index, normal index).
-    faces: Vec<(Vec<(u32, Option<u32>)>, Option<u32>, usize)>,
+    faces: Vec<Face>,
     lines: Vec<Vec<u32>>,
     group_names: Vec<String>,
 }
@@ -185,7 +190,7 @@ fn parse_content(bytes: &[u8], file: &str, want_faces: bool, want_lines: bool) -
                 if corners.len() < 3 {
                     return Err(err(format!("face has {} corners (needs 3)", corners.len())));
                 }
-                c.faces.push((corners, group, line_no));
+                c.faces.push(Face { corners, group });
             }
             "l" if want_lines => {
                 let idx: Vec<u32> = words
@@ -236,9 +241,9 @@ pub fn parse_mesh(bytes: &[u8], name: &str) -> Result<MeshData, IoError> {
     let mut vertex_normal: Vec<Option<u32>> = vec![None; nv];
     let mut normals_ok = !c.normals.is_empty();
     let mut group_names = c.group_names.clone();
-    let any_group = c.faces.iter().any(|f| f.1.is_some());
+    let any_group = c.faces.iter().any(|f| f.group.is_some());
     let default_group = group_names.iter().position(|n| n == "default").unwrap_or(group_names.len()) as u32;
-    for (corners, g, _line) in &c.faces {
+    for Face { corners, group: g } in &c.faces {
         for &(v, n) in corners {
             match (n, vertex_normal[v as usize]) {
                 (None, _) => normals_ok = false,

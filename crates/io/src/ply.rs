@@ -251,7 +251,8 @@ impl<'a> BodyReader<'a> {
         if start == self.pos {
             return None;
         }
-        std::str::from_utf8(&self.bytes[start..self.pos]).ok()
+        // A non-text token still comes back, so the caller reports it as a bad value.
+        Some(std::str::from_utf8(&self.bytes[start..self.pos]).unwrap_or("<not text>"))
     }
 
     fn read(&mut self, ty: Scalar, what: &dyn Fn() -> String) -> Result<f64, IoError> {

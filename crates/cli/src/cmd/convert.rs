@@ -1,6 +1,48 @@
-//! Placeholder until the foundation work lands this command.
+//! `strandhead convert IN OUT`: hair between `.data`, `.ply`, `.obj` and `.usda`, chosen by
+//! extension. Per-strand colour, width and root UV are carried where both formats have
+//! them; what the output format cannot hold is reported, never silently lost.
+
+use anyhow::Context;
+use std::path::PathBuf;
+use strandhead_io::{read_groom, write_groom_with, HairFormat, UsdOptions, STRAND_EXTENSIONS};
+
+/// Arguments of `strandhead convert`.
 #[derive(clap::Args)]
-pub struct Args {}
-pub fn run(_a: Args) -> anyhow::Result<()> {
-    anyhow::bail!("this command is not built yet")
+pub struct Args {
+    /// Input strands (.data, .ply, .obj, .usda).
+    pub input: PathBuf,
+    /// Output strands (.data, .ply, .obj, .usda); written atomically.
+    pub output: PathBuf,
+    /// Strand width in metres written to USD when the input has no per-strand widths.
+    #[arg(long, default_value_t = 7e-5)]
+    pub width: f32,
+}
+
+/// Runs the conversion and prints what was read and written.
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let out_format = HairFormat::from_path(&a.output)
+        .with_context(|| format!("{}: unknown output extension; supported: {STRAND_EXTENSIONS}", a.output.display()))?;
+    anyhow::ensure!(a.width.is_finite() && a.width >= 0.0, "--width must be a finite, non-negative number of metres");
+    // IoError messages already name the file and the place in it.
+    let groom = read_groom(&a.input)?;
+    let s = &groom.strands;
+    let short = s.iter().filter(|p| p.len() < 2).count();
+    println!("read {}: {} strands, {} points", a.input.display(), s.num_strands(), s.num_points());
+    let opts = UsdOptions { default_width: a.width, ..Default::default() };
+    write_groom_with(&a.output, &groom, &opts)?;
+    let drops_short = matches!(out_format, HairFormat::Obj | HairFormat::Usda);
+    let (strands, points) = if drops_short {
+        (s.num_strands() - short, s.iter().filter(|p| p.len() >= 2).map(|p| p.len()).sum())
+    } else {
+        (s.num_strands(), s.num_points())
+    };
+    println!("wrote {}: {strands} strands, {points} points", a.output.display());
+    if drops_short && short > 0 {
+        println!("note: {short} strands with fewer than 2 points were dropped (the output format cannot hold them)");
+    }
+    let has_attrs = groom.colors.is_some() || groom.widths.is_some() || groom.root_uv.is_some();
+    if has_attrs && matches!(out_format, HairFormat::Data | HairFormat::Obj) {
+        println!("note: per-strand colour/width/root UV were not written (the output format cannot hold them)");
+    }
+    Ok(())
 }
