@@ -26,6 +26,7 @@ pub mod prism_math;
 mod prism_kernel;
 mod prism_mesh;
 pub mod quad_strip;
+pub mod sdf;
 pub mod stats;
 pub mod strands;
 
