@@ -140,7 +140,8 @@ impl Style {
             }
             Style::Afro => Chin,
             Style::Bob => Chin,
-            Style::Ponytail | Style::Bun => Long,
+            Style::Ponytail => Long,
+            Style::Bun => Shoulder,
             other => other.length_range().0,
         }
     }
@@ -148,9 +149,7 @@ impl Style {
     /// Curliness when the prompt gives none.
     pub fn default_curliness(self) -> Curliness {
         match self {
-            Style::BuzzCut | Style::Spiky | Style::SlickedBack | Style::LongStraight | Style::Mohawk => {
-                Curliness::Straight
-            }
+            Style::BuzzCut | Style::SlickedBack | Style::LongStraight | Style::Mohawk => Curliness::Straight,
             Style::LongWavy => Curliness::Wavy,
             Style::Curly => Curliness::Curly,
             Style::TightCurls | Style::Afro => Curliness::CoilyAfro,

@@ -148,7 +148,7 @@ const PARAPHRASES: &[Row] = &[
     ("man, buzzcut, black", S::BuzzCut, L::Buzz, C::Straight, "black"),
     ("slicked back jet black hair on a serious man", S::SlickedBack, L::Short, C::Straight, "jet black"),
     ("a young woman with a high ponytail of auburn hair", S::Ponytail, L::Long, C::Normal, "auburn"),
-    ("a ballerina with a tight bun, dark brown hair, woman", S::Bun, L::Long, C::Normal, "dark brown"),
+    ("a ballerina with a tight bun, dark brown hair, woman", S::Bun, L::Shoulder, C::Normal, "dark brown"),
     ("pixie cut, platinum", S::Pixie, L::Short, C::Normal, "platinum"),
     ("a boy with messy sandy-blonde hair", S::Tousled, L::Short, C::Normal, "sandy blonde"),
     ("a man with a grey crew cut", S::Crew, L::Short, C::Normal, "grey"),
