@@ -18,7 +18,7 @@ const PAPER: &[Row] = &[
         "A cheerful fat European man with a short, spiky light brown haircut.",
         S::Spiky,
         L::Short,
-        C::Straight,
+        C::Normal,
         "light brown",
     ),
     ("A confident black woman with a curly dark brown afro.", S::Afro, L::Chin, C::CoilyAfro, "dark brown"),
@@ -79,7 +79,7 @@ const PAPER: &[Row] = &[
         "A strong man with a broad nose and a short, spiky dark brown haircut.",
         S::Spiky,
         L::Short,
-        C::Straight,
+        C::Normal,
         "dark brown",
     ),
     (
