@@ -56,39 +56,50 @@ impl Groom {
     /// Checks attribute lengths and that every value is finite; `file` names the output
     /// in the error.
     pub fn validate(&self, file: &str) -> Result<(), IoError> {
+        self.problem().map_or(Ok(()), |m| Err(IoError::invalid(file, m)))
+    }
+
+    /// What is wrong with the attributes, in words, or `None`.
+    pub(crate) fn problem(&self) -> Option<String> {
         let n = self.strands.num_strands();
         let check_len = |what: &str, len: usize| {
             if len != n {
-                Err(IoError::invalid(file, format!("{what} has {len} entries but there are {n} strands")))
+                Some(format!("{what} has {len} entries but there are {n} strands"))
             } else {
-                Ok(())
+                None
             }
         };
         if let Some(c) = &self.colors {
-            check_len("colors", c.rgb.len())?;
+            if let Some(m) = check_len("colors", c.rgb.len()) {
+                return Some(m);
+            }
             // Checked after conversion too: huge sRGB values overflow to infinity in linear.
             let bad =
                 |v: &[f32; 3]| v.iter().chain(&convert_rgb(*v, c.space, ColorSpace::Linear)).any(|x| !x.is_finite());
             if let Some(i) = c.rgb.iter().position(bad) {
-                return Err(IoError::invalid(file, format!("colour of strand {i} is not finite (in linear RGB)")));
+                return Some(format!("colour of strand {i} is not finite (in linear RGB)"));
             }
         }
         if let Some(w) = &self.widths {
-            check_len("widths", w.len())?;
+            if let Some(m) = check_len("widths", w.len()) {
+                return Some(m);
+            }
             if let Some(i) = w.iter().position(|x| !x.is_finite() || *x < 0.0) {
-                return Err(IoError::invalid(file, format!("width of strand {i} is negative or not finite")));
+                return Some(format!("width of strand {i} is negative or not finite"));
             }
         }
         if let Some(uv) = &self.root_uv {
-            check_len("root_uv", uv.len())?;
+            if let Some(m) = check_len("root_uv", uv.len()) {
+                return Some(m);
+            }
             if let Some(i) = uv.iter().position(|v| v.iter().any(|x| !x.is_finite())) {
-                return Err(IoError::invalid(file, format!("root UV of strand {i} is not finite")));
+                return Some(format!("root UV of strand {i} is not finite"));
             }
         }
         if let Err(e) = self.strands.check_finite() {
-            return Err(IoError::invalid(file, e.to_string()));
+            return Some(e.to_string());
         }
-        Ok(())
+        None
     }
 
     /// The strands (and their attributes) for which `keep` is true, in order.

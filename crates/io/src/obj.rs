@@ -19,6 +19,7 @@ use crate::fmt::push_f32;
 use crate::mesh_data::{validate, MeshData, MeshExtras};
 use crate::IoError;
 use glam::Vec3;
+use std::fmt::Write;
 use strandhead_geom::{StrandSet, TriMesh};
 
 fn push_v(out: &mut String, tag: &str, v: &[f32]) {
@@ -50,8 +51,7 @@ pub fn encode_strands(strands: &StrandSet, name: &str) -> Result<Vec<u8>, IoErro
     for s in strands.iter().filter(|s| s.len() >= 2) {
         out.push('l');
         for k in 0..s.len() {
-            out.push(' ');
-            out.push_str(&(next + k).to_string());
+            let _ = write!(out, " {}", next + k);
         }
         out.push('\n');
         next += s.len();
@@ -96,11 +96,8 @@ pub fn encode_mesh(mesh: &TriMesh, extras: &MeshExtras<'_>, name: &str) -> Resul
         out.push('f');
         for &i in f {
             let i = i + 1;
-            if extras.normals.is_some() {
-                out.push_str(&format!(" {i}//{i}"));
-            } else {
-                out.push_str(&format!(" {i}"));
-            }
+            // `write!` into the String itself: no temporary allocation per corner.
+            let _ = if extras.normals.is_some() { write!(out, " {i}//{i}") } else { write!(out, " {i}") };
         }
         out.push('\n');
     }

@@ -473,7 +473,9 @@ pub fn parse_groom(bytes: &[u8], name: &str) -> Result<Groom, IoError> {
         if let (Some(u), Some(v)) = (col("root_u"), col("root_v")) {
             g.root_uv = Some(u.iter().zip(&v).map(|(&a, &b)| [a, b]).collect());
         }
-        g.validate(name).map_err(|e| IoError::format(name, st.start.clone(), e.to_string()))?;
+        if let Some(m) = g.problem() {
+            return Err(IoError::format(name, st.start.clone(), m));
+        }
         return Ok(g);
     }
     let Some(edge) = parsed.get("edge") else {
