@@ -46,3 +46,35 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+    use strandhead_geom::StrandSet;
+
+    #[test]
+    fn converts_through_every_format_and_back() {
+        let dir = std::env::temp_dir().join(format!("strandhead-convert-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut s = StrandSet::new();
+        s.push_strand(&[Vec3::new(0.0, 1.7, 0.0), Vec3::new(0.0, 1.6, 0.05), Vec3::new(0.01, 1.5, 0.1)]);
+        s.push_strand(&[]);
+        s.push_strand(&[Vec3::new(0.1, 1.7, 0.0), Vec3::new(0.1, 1.6, 0.0)]);
+        let src = dir.join("in.data");
+        strandhead_io::write_strands(&src, &s).unwrap();
+        for ext in ["ply", "obj", "usda"] {
+            let mid = dir.join(format!("mid.{ext}"));
+            run(Args { input: src.clone(), output: mid.clone(), width: 7e-5 }).unwrap();
+            let back = dir.join(format!("back_{ext}.data"));
+            run(Args { input: mid, output: back.clone(), width: 7e-5 }).unwrap();
+            let want = if ext == "ply" { s.clone() } else { s.filter(|_, p| p.len() >= 2) };
+            assert_eq!(strandhead_io::read_strands(&back).unwrap(), want, "{ext}");
+        }
+        let e = run(Args { input: src.clone(), output: dir.join("x.abc"), width: 7e-5 }).unwrap_err();
+        assert!(format!("{e:#}").contains("supported: .data, .ply, .obj, .usda"), "{e:#}");
+        let e = run(Args { input: dir.join("missing.data"), output: dir.join("x.ply"), width: 7e-5 }).unwrap_err();
+        assert!(format!("{e:#}").contains("missing.data"), "{e:#}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
