@@ -84,13 +84,25 @@ impl HairFormat {
         })
     }
 
-    fn for_path(path: &Path, operation: &'static str, supported: &'static str) -> Result<HairFormat, IoError> {
-        let f = HairFormat::from_path(path);
-        match f {
-            Some(HairFormat::Data | HairFormat::Usda) if supported == MESH_EXTENSIONS => None,
-            other => other,
-        }
-        .ok_or_else(|| IoError::UnknownExtension { path: path.to_path_buf(), operation, supported })
+    /// True for the formats that hold triangle meshes (`.obj`, `.ply`).
+    pub fn holds_meshes(self) -> bool {
+        matches!(self, HairFormat::Obj | HairFormat::Ply)
+    }
+
+    fn for_strands(path: &Path, operation: &'static str) -> Result<HairFormat, IoError> {
+        HairFormat::from_path(path).ok_or_else(|| IoError::UnknownExtension {
+            path: path.to_path_buf(),
+            operation,
+            supported: STRAND_EXTENSIONS,
+        })
+    }
+
+    fn for_meshes(path: &Path, operation: &'static str) -> Result<HairFormat, IoError> {
+        HairFormat::from_path(path).filter(|f| f.holds_meshes()).ok_or_else(|| IoError::UnknownExtension {
+            path: path.to_path_buf(),
+            operation,
+            supported: MESH_EXTENSIONS,
+        })
     }
 }
 
@@ -125,7 +137,7 @@ pub fn encode_groom(groom: &Groom, format: HairFormat, opts: &UsdOptions, name: 
 /// the format by extension.
 pub fn read_groom(path: impl AsRef<Path>) -> Result<Groom, IoError> {
     let path = path.as_ref();
-    let format = HairFormat::for_path(path, "reading strands", STRAND_EXTENSIONS)?;
+    let format = HairFormat::for_strands(path, "reading strands")?;
     let bytes = read_file(path)?;
     parse_groom(&bytes, format, &label(path))
 }
@@ -139,7 +151,7 @@ pub fn read_strands(path: impl AsRef<Path>) -> Result<StrandSet, IoError> {
 /// [`encode_groom`] for what each format keeps). USD output uses `opts`.
 pub fn write_groom_with(path: impl AsRef<Path>, groom: &Groom, opts: &UsdOptions) -> Result<(), IoError> {
     let path = path.as_ref();
-    let format = HairFormat::for_path(path, "writing strands", STRAND_EXTENSIONS)?;
+    let format = HairFormat::for_strands(path, "writing strands")?;
     let bytes = encode_groom(groom, format, opts, &label(path))?;
     write_atomic(path, &bytes)
 }
@@ -152,7 +164,7 @@ pub fn write_groom(path: impl AsRef<Path>, groom: &Groom) -> Result<(), IoError>
 /// Writes strands to `path` atomically (`.data`, `.ply`, `.obj`, `.usda`, by extension).
 pub fn write_strands(path: impl AsRef<Path>, strands: &StrandSet) -> Result<(), IoError> {
     let path = path.as_ref();
-    let format = HairFormat::for_path(path, "writing strands", STRAND_EXTENSIONS)?;
+    let format = HairFormat::for_strands(path, "writing strands")?;
     let name = label(path);
     let bytes = match format {
         HairFormat::Data => data::encode(strands, &name)?,
@@ -167,7 +179,7 @@ pub fn write_strands(path: impl AsRef<Path>, strands: &StrandSet) -> Result<(), 
 /// whatever extras that format can carry (see [`MeshExtras`]).
 pub fn write_mesh(path: impl AsRef<Path>, mesh: &TriMesh, extras: &MeshExtras<'_>) -> Result<(), IoError> {
     let path = path.as_ref();
-    let format = HairFormat::for_path(path, "writing a mesh", MESH_EXTENSIONS)?;
+    let format = HairFormat::for_meshes(path, "writing a mesh")?;
     let name = label(path);
     let bytes = match format {
         HairFormat::Obj => obj::encode_mesh(mesh, extras, &name)?,
@@ -179,7 +191,7 @@ pub fn write_mesh(path: impl AsRef<Path>, mesh: &TriMesh, extras: &MeshExtras<'_
 /// Reads a triangle mesh from `path` (`.obj` or `.ply`, by extension).
 pub fn read_mesh(path: impl AsRef<Path>) -> Result<MeshData, IoError> {
     let path = path.as_ref();
-    let format = HairFormat::for_path(path, "reading a mesh", MESH_EXTENSIONS)?;
+    let format = HairFormat::for_meshes(path, "reading a mesh")?;
     let bytes = read_file(path)?;
     match format {
         HairFormat::Obj => obj::parse_mesh(&bytes, &label(path)),
