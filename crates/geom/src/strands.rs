@@ -66,7 +66,7 @@ impl StrandSet {
 
     /// Builds a set where every strand has exactly `points_per_strand` points.
     pub fn from_uniform(points: Vec<Vec3>, points_per_strand: usize) -> Result<Self, StrandError> {
-        if points_per_strand == 0 || points.len() % points_per_strand != 0 {
+        if points_per_strand == 0 || !points.len().is_multiple_of(points_per_strand) {
             return Err(StrandError::BadOffsets(format!(
                 "{} points cannot be split into strands of {points_per_strand}",
                 points.len()
