@@ -8,6 +8,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let out = args.get(1).cloned().unwrap_or_else(|| "styles.png".into());
     let guides: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(3000);
+    let dense: usize = std::env::var("DENSE").ok().and_then(|s| s.parse().ok()).unwrap_or(15000);
     let styles: Vec<Style> = if args.len() > 3 {
         args[3..].iter().filter_map(|s| Style::from_name(s)).collect()
     } else {
@@ -25,10 +26,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let m = metrics::measure(&head, &g.strands, &uv, &spec);
         println!(
             "{:16} {:5.2}s len {:.3} ({:.3}-{:.3}) C {:.4}/{:.3} cs {:.3} inside {} face {:.4} roots_off {} fail {:?}",
-            style.name(), dt, m.mean_length_m, m.length_range_m.0, m.length_range_m.1, m.c_mean, m.c_target, m.cs_ori,
-            m.points_inside_head, m.face_fraction, m.roots_off_scalp, m.checks.failed()
+            style.name(),
+            dt,
+            m.mean_length_m,
+            m.length_range_m.0,
+            m.length_range_m.1,
+            m.c_mean,
+            m.c_target,
+            m.cs_ori,
+            m.points_inside_head,
+            m.face_fraction,
+            m.roots_off_scalp,
+            m.checks.failed()
         );
-        let scene = Scene { head: &head.mesh, skin_srgb: head.skin_srgb, hair: &g.strands, hair_srgb: spec.color.srgb, surface: &head };
+        let t = std::time::Instant::now();
+        let d = strandhead_hair::densify(&head, &g, dense, 2)?;
+        println!(
+            "   dense {} in {:.2}s, blended {:.2}",
+            d.strands.num_strands(),
+            t.elapsed().as_secs_f32(),
+            d.blended_fraction
+        );
+        let scene = Scene {
+            head: &head.mesh,
+            skin_srgb: head.skin_srgb,
+            hair: &d.strands,
+            hair_srgb: spec.color.srgb,
+            surface: &head,
+        };
         cells.push((style.name().to_string(), render_views(&scene, 200, 240)));
     }
     contact_sheet(&cells, 3).save(&out)?;

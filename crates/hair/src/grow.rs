@@ -132,8 +132,10 @@ impl SmoothNoise {
     }
 }
 
-fn strand_rng(seed: u64, i: usize, salt: u64) -> ChaCha8Rng {
-    ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (i as u64).wrapping_mul(0xD6E8_FEB8_6659_FD93) ^ salt)
+pub(crate) fn strand_rng(seed: u64, i: usize, salt: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(
+        seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (i as u64).wrapping_mul(0xD6E8_FEB8_6659_FD93) ^ salt,
+    )
 }
 
 /// Grows guide strands for `spec` on `head`.
@@ -151,15 +153,11 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
     if head.scalp_mesh().faces.is_empty() {
         return Err(HairError::NoScalp);
     }
-    let lay = Layout::new(head, if params.flow == Flow::Side && params.parting == Parting::None { Parting::Left } else { params.parting });
-    let density = |p: Vec3, hairline: f32| -> f32 {
-        // A soft hairline: sparser in the last 8 mm.
-        let mut w = 0.3 + 0.7 * smoothstep(0.0, 0.008, hairline);
-        if let Some(hw) = params.strip_half_width {
-            w *= 1.0 - smoothstep(hw, hw + 0.004, (p.x - lay.c.x).abs());
-        }
-        w
-    };
+    let lay = Layout::new(
+        head,
+        if params.flow == Flow::Side && params.parting == Parting::None { Parting::Left } else { params.parting },
+    );
+    let density = |p: Vec3, hairline: f32| root_density(&params, &lay, p, hairline);
     let roots = sample_roots(head, opt.guides, &density, opt.seed);
     let n = roots.len();
     if n == 0 {
@@ -187,25 +185,24 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
         })
         .collect();
 
-    let grower = Grower::new(head, &params, lay, opt.seed);
-    let centrelines: Vec<Vec<Vec3>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let line = grower.centreline(&roots[i], lengths[i], i);
-            let mut fine = Vec::with_capacity(FINE);
-            resample_polyline_into(&line, FINE, &mut fine);
-            fine
-        })
-        .collect();
-
     // Clumps: a random subset of the (blue-noise) roots are clump centres.
     let n_clumps = (n / params.clump_size.max(1)).max(1);
     let centre_pts: Vec<[f32; 3]> = roots[..n_clumps].iter().map(|r| r.position.to_array()).collect();
     let tree = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(&centre_pts);
-    let clump: Vec<u32> = roots
-        .iter()
-        .map(|r| tree.nearest_one::<kiddo::SquaredEuclidean>(&r.position.to_array()).item as u32)
+    let clump: Vec<u32> =
+        roots.iter().map(|r| tree.nearest_one::<kiddo::SquaredEuclidean>(&r.position.to_array()).item as u32).collect();
+    let grower = Grower::new(head, &params, lay, opt.seed);
+    let centrelines: Vec<Vec<Vec3>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let line = grower.centreline(&roots[i], lengths[i], i, clump[i] as usize);
+            let mut fine = Vec::with_capacity(FINE);
+            resample_polyline_into(&line, FINE, &mut fine);
+            grower.smooth(&mut fine, &roots[i]);
+            fine
+        })
         .collect();
+
     let clumped: Vec<Vec<Vec3>> = (0..n)
         .into_par_iter()
         .map(|i| {
@@ -227,41 +224,42 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
         })
         .collect();
 
-    // Curl: solve each clump's frequency on its centre strand.
-    let phase_field = SmoothNoise::new(opt.seed ^ 0xc0e1, 0.07);
+    // Curl: solve each clump's helix on its centre strand; members get the same helix
+    // scaled by their length, so every strand of a clump turns the same angle per point
+    // (curvature is scale-free) and neighbours stay in phase.
+    let phase_field = SmoothNoise::new(opt.seed ^ 0xc0e1, 0.12);
     let radius_field = SmoothNoise::new(opt.seed ^ 0xd1a, 0.06);
     let curl_len = |i: usize| match params.cut {
         Cut::Length => Some(lengths[i]),
         Cut::Plane { .. } => None,
     };
-    let curl_of = |i: usize| -> CurlParams {
-        let rt = &roots[i];
-        let base_r = params.curl_radius * (1.0 + 0.12 * radius_field.at(rt.position));
-        CurlParams {
-            radius: base_r,
-            roundness: params.curl_roundness,
-            phase: std::f32::consts::PI * phase_field.at(rt.position),
-            omega: 0.0,
-        }
-    };
-    let clump_omega: Vec<f32> = (0..n_clumps)
+    let scale_len = |i: usize| curl_len(i).unwrap_or_else(|| polyline_length(&clumped[i])).max(1e-4);
+    let clump_curl: Vec<CurlParams> = (0..n_clumps)
         .into_par_iter()
         .map(|c| {
             let mut rng = strand_rng(opt.seed, c, 0xc7);
-            let target = params.c_target * (1.0 + rng.gen_range(-0.06..0.06));
-            let mut cp = curl_of(c);
-            solve_omega(&clumped[c], &mut cp, curl_len(c), opt.points, target)
+            let target = params.c_target * (1.0 + rng.gen_range(-0.03..0.03));
+            let rt = &roots[c];
+            let mut cp = CurlParams {
+                radius: params.curl_radius * (1.0 + 0.12 * radius_field.at(rt.position)),
+                roundness: params.curl_roundness,
+                phase: 0.5 * std::f32::consts::PI * phase_field.at(rt.position),
+                omega: 0.0,
+            };
+            cp.omega = solve_omega(&clumped[c], &mut cp, curl_len(c), opt.points, target);
+            cp
         })
         .collect();
     let strands_pts: Vec<Vec<Vec3>> = (0..n)
         .into_par_iter()
         .map(|i| {
             let c = clump[i] as usize;
-            let mut cp = curl_of(i);
-            cp.radius = clump_radius_limit(&clumped[c], curl_len(c), opt.points, params.c_target, cp.radius);
-            cp.omega = clump_omega[c];
+            let mut cp = clump_curl[c];
+            let scale = scale_len(i) / scale_len(c);
+            cp.radius *= scale;
+            cp.omega /= scale;
             let mut rng = strand_rng(opt.seed, i, 0xc8);
-            cp.phase += rng.gen_range(-0.25..0.25);
+            cp.phase += rng.gen_range(-0.12..0.12);
             let curled = apply_curl(&clumped[i], &cp, curl_len(i));
             let mut out = Vec::with_capacity(opt.points);
             resample_polyline_into(&curled, opt.points, &mut out);
@@ -277,6 +275,79 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
     Ok(Guides { strands, roots, clump, params })
 }
 
+/// Root density (0..1) of a style at `p`: a soft hairline (sparser over the last 8 mm)
+/// and, for a mohawk, nothing outside the strip.
+pub(crate) fn root_density(params: &StyleParams, lay: &Layout, p: Vec3, hairline: f32) -> f32 {
+    let mut w = 0.3 + 0.7 * smoothstep(0.0, 0.008, hairline);
+    if let Some(hw) = params.strip_half_width {
+        w *= 1.0 - smoothstep(hw, hw + 0.004, (p.x - lay.c.x).abs());
+    }
+    w
+}
+
+/// Pushes every point after the root out of the head (clearance ramping up from the root's
+/// own SDF value over the first millimetres, so the grid's small bias at the root does not
+/// kink short hair) and, when `avoid_face`, out of the face volume, sideways. Pushes are
+/// interleaved with light smoothing so they deform the strand smoothly instead of leaving
+/// spikes where a few points dipped; the last pass only pushes, so the clearance holds.
+pub(crate) fn push_out(head: &dyn HeadSurface, pts: &mut [Vec3], normal: Vec3, avoid_face: bool, centre_x: f32) {
+    let n = pts.len();
+    if n < 2 {
+        return;
+    }
+    let v0 = head.head_sdf(pts[0]).0.min(0.0);
+    let mut arc = vec![0.0f32; n];
+    for j in 1..n {
+        arc[j] = arc[j - 1] + pts[j].distance(pts[j - 1]);
+    }
+    for pass in 0..3 {
+        for j in 1..n {
+            let ramp = smoothstep(0.0, 0.004, arc[j]);
+            let want = v0 * (1.0 - ramp) + HEAD_CLEARANCE * ramp;
+            let mut p = pts[j];
+            for _ in 0..6 {
+                let (v, g) = head.head_sdf(p);
+                if v >= want {
+                    break;
+                }
+                p += g.normalize_or(normal) * (want - v);
+            }
+            if avoid_face {
+                p = out_of_face(head, p, FACE_CLEARANCE, centre_x);
+                let (v, g) = head.head_sdf(p);
+                if v < want {
+                    p += g.normalize_or(normal) * (want - v);
+                }
+            }
+            pts[j] = p;
+        }
+        if pass < 2 && n > 2 {
+            let prev = pts.to_vec();
+            for j in 1..n - 1 {
+                pts[j] = prev[j] * 0.5 + (prev[j - 1] + prev[j + 1]) * 0.25;
+            }
+        }
+    }
+}
+
+/// Moves `p` out of the face volume to `clearance`, sideways rather than forward (the
+/// nearest way out of the volume's front is toward the face, which is no way out).
+fn out_of_face(head: &dyn HeadSurface, mut p: Vec3, clearance: f32, centre_x: f32) -> Vec3 {
+    for _ in 0..4 {
+        let (fv, fg) = head.face_sdf(p);
+        if fv >= clearance {
+            break;
+        }
+        let mut dir = fg.normalize_or(Vec3::Y);
+        if dir.z > 0.5 || dir.y > 0.5 {
+            let side = if p.x >= centre_x { 1.0 } else { -1.0 };
+            dir = Vec3::new(side, 0.15, 0.0).normalize();
+        }
+        p += dir * (clearance - fv + 0.0005);
+    }
+    p
+}
+
 /// The state a growing strand needs.
 struct Grower<'a> {
     head: &'a dyn HeadSurface,
@@ -285,6 +356,9 @@ struct Grower<'a> {
     seed: u64,
     /// Ponytail / bun tie point (on the head, lifted) and its outward normal.
     tie: (Vec3, Vec3),
+    /// Direction-noise amplitude: the style's, reduced for straight hair whose
+    /// curvature budget (C_target) leaves little room for wiggle.
+    noise: f32,
 }
 
 impl<'a> Grower<'a> {
@@ -305,12 +379,13 @@ impl<'a> Grower<'a> {
         }
         let (_, g) = head.head_sdf(q);
         let n = g.normalize_or(dir);
-        Grower { head, p, lay, seed, tie: (q + n * 0.006, n) }
+        let noise = p.noise * (p.c_target / 0.05).clamp(0.3, 1.0);
+        Grower { head, p, lay, seed, tie: (q + n * 0.006, n), noise }
     }
 
     /// Stand-off from the head after travelling `s` metres.
     fn layer(&self, s: f32) -> f32 {
-        0.0012 + (self.p.layer_rate * s).min(self.p.max_layer)
+        clearance_at(s, 0.0012) + (self.p.layer_rate * s).min(self.p.max_layer)
     }
 
     /// True when this root grows a fringe over the forehead.
@@ -325,7 +400,7 @@ impl<'a> Grower<'a> {
         let q = p - c;
         let rq = root.position - c;
         let fall = smoothstep(c.y + 0.25 * r, c.y - 0.35 * r, p.y);
-        let down = Vec3::NEG_Y + Vec3::new(q.x, 0.0, q.z).normalize_or_zero() * 0.12;
+        let down = Vec3::NEG_Y + Vec3::new(q.x, 0.0, q.z).normalize_or_zero() * 0.05;
         if fringe {
             return Vec3::new(rq.x * 0.6 / r, -0.9, 0.6);
         }
@@ -355,6 +430,11 @@ impl<'a> Grower<'a> {
                         None => (Vec3::new(rq.x * 0.3 / r, -0.4, -0.8), 1.0),
                     },
                 };
+                // Hair rooted at the front hairline goes back and to the side first: down
+                // from there is the face.
+                let front = smoothstep(0.2 * r, 0.7 * r, rq.z) * (1.0 - back_comb);
+                let side = if top.x >= 0.0 { 1.0 } else { -1.0 };
+                let top = top.normalize().lerp(Vec3::new(side, 0.15, -0.7).normalize(), front);
                 // Hair rooted at the back falls straight down the back.
                 let back = smoothstep(-0.15 * r, -0.65 * r, rq.z) * (1.0 - back_comb);
                 let back_dir = Vec3::new(rq.x * 0.3 / r, -1.0, -0.25);
@@ -378,8 +458,10 @@ impl<'a> Grower<'a> {
     }
 
     /// Integrates the centreline of one strand.
-    fn centreline(&self, root: &Root, length: f32, index: usize) -> Vec<Vec3> {
+    fn centreline(&self, root: &Root, length: f32, index: usize, clump: usize) -> Vec<Vec3> {
         let mut rng = strand_rng(self.seed, index, 0x9e0);
+        // Strands of a clump share most of their noise, so neighbours stay alike.
+        let mut crng = strand_rng(self.seed, clump, 0x9e1);
         let fringe = self.is_fringe(root);
         let plane = match (self.p.cut, fringe) {
             (_, true) => Some((self.lay.lm.eye_left.y + 0.022, 0.0)),
@@ -387,12 +469,13 @@ impl<'a> Grower<'a> {
             _ => None,
         };
         let max_len = if plane.is_some() { 1.2 } else { length };
-        let h = (max_len / 160.0).clamp(0.0003, 0.003);
+        let h = (max_len / 160.0).clamp(0.0001, 0.003);
         // Per-strand noise: two slow sinusoids in random directions.
-        let n1 = Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
-        let n2 = Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
-        let (f1, f2) = (rng.gen_range(20.0..45.0), rng.gen_range(40.0..90.0));
-        let (ph1, ph2) = (rng.gen_range(0.0..6.3), rng.gen_range(0.0..6.3));
+        let rv = |r: &mut ChaCha8Rng| Vec3::new(r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0));
+        let n1 = rv(&mut crng) * 0.85 + rv(&mut rng) * 0.3;
+        let n2 = rv(&mut crng) * 0.85 + rv(&mut rng) * 0.3;
+        let (f1, f2) = (crng.gen_range(15.0..35.0), crng.gen_range(30.0..60.0));
+        let (ph1, ph2) = (crng.gen_range(0.0..6.3), crng.gen_range(0.0..6.3));
 
         let mut pts = vec![root.position];
         let n0 = root.normal;
@@ -405,33 +488,73 @@ impl<'a> Grower<'a> {
         let mut p = root.position;
         let mut s = 0.0f32;
         let gather = matches!(self.p.flow, Flow::Ponytail | Flow::Bun);
+        let combed =
+            matches!(self.p.flow, Flow::Whorl | Flow::Parting | Flow::Back | Flow::Side | Flow::Ponytail | Flow::Bun);
+        // Ponytail / bun: after the tie the strand steers along a path (tail or ball).
+        let mut tail: Option<(Vec3, f32, f32)> = None; // (arrival point, arc at arrival, tail length)
+        let mut in_tail = false;
+        let mut max_len = max_len;
+        let v_root = self.head.head_sdf(root.position).0.min(0.0);
         while s < max_len {
-            let layer = self.layer(s);
-            let mut t = self.field(p, root, s, fringe).normalize_or(d);
-            let g_w = self.p.gravity * smoothstep(0.0, self.p.gravity_after.max(1e-4), s);
-            t += Vec3::NEG_Y * g_w;
-            t += (n1 * (s * f1 + ph1).sin() + n2 * (s * f2 + ph2).sin()) * self.p.noise;
-            // Follow the surface: near the head, never aim into it.
+            let layer = self.layer(s) + v_root * (1.0 - smoothstep(0.0, 0.004, s));
+            let mut t = match tail {
+                Some((arrive, s0, _)) => self.tail_target(arrive, s - s0 + 3.0 * h, index) - p,
+                None => self.field(p, root, s, fringe),
+            }
+            .normalize_or(d);
+            if !in_tail {
+                // Front hair sets in later (it must clear the temples before it falls).
+                let front = smoothstep(0.2, 0.7, (root.position.z - self.lay.c.z) / self.lay.r);
+                let after = self.p.gravity_after.max(1e-4) * (1.0 + 3.0 * front);
+                let g_w = self.p.gravity * smoothstep(0.0, after, s);
+                t += Vec3::NEG_Y * g_w;
+                t += (n1 * (s * f1 + ph1).sin() + n2 * (s * f2 + ph2).sin()) * self.noise;
+            }
             let (v, g) = self.head.head_sdf(p);
-            if v < layer + 0.01 {
+            let g = g.normalize_or(n0);
+            // Below the widest part of the skull, falling hair hangs free instead of
+            // being combed around the jaw and neck.
+            let hang = match self.p.flow {
+                Flow::Parting | Flow::Back | Flow::Side => {
+                    smoothstep(self.lay.c.y - 0.2 * self.lay.r, self.lay.c.y - 0.6 * self.lay.r, p.y)
+                }
+                _ => 0.0,
+            };
+            if combed && !in_tail && hang < 1.0 {
+                let keep = 1.0 - hang;
+                // Combed hair follows the head: the field acts along the surface, and hair
+                // that has risen above its layer settles back onto it.
+                t -= g * t.dot(g) * keep;
+                let above = v - layer;
+                if above > 0.0 {
+                    t -= g * (above / 0.01).min(1.0) * 0.6 * keep;
+                }
+                let into = t.dot(g);
+                if into < 0.0 && v < layer + 0.01 {
+                    t -= g * into;
+                }
+            } else if v < layer + 0.01 {
+                // Any hair: near the head, never aim into it.
                 let into = t.dot(g);
                 if into < 0.0 {
-                    t -= g * into * smoothstep(layer + 0.01, layer, v).max(0.6);
+                    t -= g * into;
                 }
             }
             let t = t.normalize_or(d);
-            let rate = (h / self.p.bend.max(h)).min(1.0);
-            d = (d + (t - d) * rate).normalize_or(t);
+            if in_tail {
+                // The tail path is smooth already: follow it.
+                d = t;
+            } else {
+                let rate = (h / self.p.bend.max(h)).min(1.0);
+                d = (d + (t - d) * rate).normalize_or(t);
+            }
             let mut next = p + d * h;
             let (v, g) = self.head.head_sdf(next);
             if v < layer {
                 next += g.normalize_or(n0) * (layer - v);
             }
             if !fringe && !self.p.fringe {
-                let (fv, fg) = self.head.face_sdf(next);
-                if fv < FACE_CLEARANCE * 2.0 {
-                    next += fg.normalize_or(Vec3::Y) * (FACE_CLEARANCE * 2.0 - fv);
-                }
+                next = self.out_of_face(next, FACE_CLEARANCE * 2.0);
             }
             let step = next.distance(p);
             d = (next - p).normalize_or(d);
@@ -445,13 +568,14 @@ impl<'a> Grower<'a> {
             p = next;
             s += step.max(1e-6);
             pts.push(p);
-            if gather && p.distance(self.tie.0) < 0.012 {
+            if gather && tail.is_none() && p.distance(self.tie.0) < 0.02 {
                 let remaining = match self.p.flow {
-                    Flow::Ponytail => 0.26 + rng.gen_range(-0.03..0.03),
-                    _ => 0.13 + rng.gen_range(-0.02..0.02),
+                    Flow::Ponytail => 0.28 + rng.gen_range(-0.03..0.03),
+                    _ => 0.125 + rng.gen_range(-0.01..0.01),
                 };
-                self.tail(&mut pts, d, remaining, h, &mut rng);
-                return pts;
+                tail = Some((p, s, remaining));
+                in_tail = true;
+                max_len = s + remaining;
             }
             if pts.len() > 4000 {
                 break;
@@ -463,75 +587,65 @@ impl<'a> Grower<'a> {
         pts
     }
 
-    /// The part of a ponytail / bun strand after the tie.
-    fn tail(&self, pts: &mut Vec<Vec3>, arrive_dir: Vec3, length: f32, h: f32, rng: &mut ChaCha8Rng) {
+    /// Where a ponytail / bun strand that arrived at the tie at `arrive` should be `u`
+    /// metres later: on the tail (keeping its place in the bundle) or wound on the bun.
+    fn tail_target(&self, arrive: Vec3, u: f32, index: usize) -> Vec3 {
         let (tie, nt) = self.tie;
-        let start = *pts.last().unwrap();
-        let off = start - tie;
+        let off = arrive - tie;
         let off = off - nt * off.dot(nt);
-        let steps = (length / h).ceil() as usize;
+        let mut rng = strand_rng(self.seed, index, 0x7a1);
         match self.p.flow {
             Flow::Ponytail => {
-                // Tail axis: out of the head, then down; strands keep their place in the
-                // bundle, which flares a little below the band.
-                let side = off.normalize_or(Vec3::X);
-                let r0 = rng.gen_range(0.15f32..1.0).sqrt() * 0.012;
-                let ang0 = side.x.atan2(side.y);
-                for k in 1..=steps {
-                    let u = k as f32 * h;
-                    let axis = tie + nt * (0.035 * (1.0 - (-u / 0.025).exp())) + Vec3::NEG_Y * u;
-                    let flare = 1.0 + 1.6 * smoothstep(0.0, 0.12, u);
-                    let (sa, ca) = ang0.sin_cos();
-                    let lateral = Vec3::X * sa + nt.cross(Vec3::X).normalize_or(Vec3::Z) * ca;
-                    pts.push(axis + lateral * r0 * flare);
-                }
+                // Out of the head, then down; the bundle flares a little below the band.
+                let axis = tie + nt * (0.035 * (1.0 - (-u / 0.025).exp())) + Vec3::NEG_Y * u;
+                let squeeze = 0.35 + 0.9 * smoothstep(0.0, 0.15, u);
+                axis + off * squeeze
             }
             _ => {
-                // Bun: wind on a ball beside the tie.
-                let rho = rng.gen_range(0.022f32..0.032);
-                let centre = tie + nt * 0.036;
-                let e1 = (arrive_dir - nt * arrive_dir.dot(nt)).normalize_or(nt.any_orthonormal_vector());
-                let psi0 = rng.gen_range(0.0..std::f32::consts::TAU);
-                let from = centre - nt * rho;
-                for k in 1..=steps {
-                    let u = k as f32 * h;
-                    let th = u / rho;
-                    let psi = psi0 + 0.3 * th;
-                    let e = rotate_about(e1, nt, psi);
-                    let on_ball = centre + (-nt * th.cos() + e * th.sin()) * rho;
-                    // Ease from the tie onto the ball over the first centimetre.
-                    let w = smoothstep(0.0, 0.012, u);
-                    pts.push(start.lerp(from, w).lerp(on_ball, w));
-                }
+                let rho = rng.gen_range(0.034f32..0.044);
+                let centre = tie + nt * 0.048;
+                let e1 = off.normalize_or(nt.any_orthonormal_vector());
+                let psi0 = rng.gen_range(-0.6f32..0.6);
+                let th = u / rho;
+                let e = rotate_about(e1, nt, psi0 + 0.35 * th);
+                centre + (-nt * th.cos() + e * th.sin()) * rho
             }
         }
+    }
+
+    fn out_of_face(&self, p: Vec3, clearance: f32) -> Vec3 {
+        out_of_face(self.head, p, clearance, self.lay.c.x)
+    }
+
+    /// Laplacian smoothing of a centreline (removes the small kinks the collision pushes
+    /// leave), then a push back out of the head; root and tip stay.
+    fn smooth(&self, pts: &mut [Vec3], root: &Root) {
+        let n = pts.len();
+        if n < 3 {
+            return;
+        }
+        for _ in 0..6 {
+            let prev = pts.to_vec();
+            for j in 1..n - 1 {
+                pts[j] = prev[j] * 0.5 + (prev[j - 1] + prev[j + 1]) * 0.25;
+            }
+        }
+        push_out(self.head, pts, root.normal, false, self.lay.c.x);
     }
 
     /// Final pass: out of the head by [`HEAD_CLEARANCE`], out of the face volume (except
     /// for a fringe); the root stays where it is.
     fn clean(&self, pts: &mut [Vec3], root: &Root) {
         let fringe = self.is_fringe(root) || self.p.fringe;
-        for p in pts.iter_mut().skip(1) {
-            for _ in 0..3 {
-                let (v, g) = self.head.head_sdf(*p);
-                if v >= HEAD_CLEARANCE {
-                    break;
-                }
-                *p += g.normalize_or(root.normal) * (HEAD_CLEARANCE - v);
-            }
-            if !fringe {
-                let (fv, fg) = self.head.face_sdf(*p);
-                if fv < FACE_CLEARANCE {
-                    *p += fg.normalize_or(Vec3::Y) * (FACE_CLEARANCE - fv);
-                    let (v, g) = self.head.head_sdf(*p);
-                    if v < HEAD_CLEARANCE {
-                        *p += g.normalize_or(root.normal) * (HEAD_CLEARANCE - v);
-                    }
-                }
-            }
-        }
+        push_out(self.head, pts, root.normal, !fringe, self.lay.c.x);
         pts[0] = root.position;
     }
+}
+
+/// Clearance from the head wanted `s` metres from the root: it ramps up over the first
+/// 4 mm, so short hair leaves the scalp at its own angle instead of being kinked up.
+fn clearance_at(s: f32, full: f32) -> f32 {
+    full * smoothstep(0.0, 0.004, s)
 }
 
 fn rotate_about(v: Vec3, axis: Vec3, angle: f32) -> Vec3 {
@@ -556,7 +670,7 @@ pub(crate) fn apply_curl(line: &[Vec3], cp: &CurlParams, cut: Option<f32>) -> Ve
         return line.to_vec();
     }
     let total = polyline_length(line);
-    let ramp = (0.2 * total).min(0.015).max(1e-4);
+    let ramp = (0.2 * total).clamp(1e-4, 0.015);
     let mut out = Vec::with_capacity(line.len());
     let mut t0 = (line[1] - line[0]).normalize_or(Vec3::NEG_Y);
     // Start frame: the side direction, so neighbouring strands start alike.
@@ -655,4 +769,60 @@ fn solve_omega(line: &[Vec3], cp: &mut CurlParams, cut: Option<f32>, points: usi
         }
     }
     0.5 * (lo + hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line(len: f32) -> Vec<Vec3> {
+        (0..FINE).map(|i| Vec3::new(0.0, -len * i as f32 / (FINE - 1) as f32, 0.0)).collect()
+    }
+
+    #[test]
+    fn curl_is_a_helix_of_the_asked_radius_around_the_centreline() {
+        let cp = CurlParams { radius: 0.005, roundness: 1.0, phase: 0.3, omega: 300.0 };
+        let c = apply_curl(&line(0.2), &cp, None);
+        assert_eq!(c.len(), FINE);
+        for p in &c[FINE / 4..] {
+            let r = Vec3::new(p.x, 0.0, p.z).length();
+            assert!((r - 0.005).abs() < 2e-4, "radius {r}");
+        }
+        // The root stays put; a cut shortens the strand to the cut length.
+        assert_eq!(c[0], Vec3::ZERO);
+        let cut = apply_curl(&line(0.2), &cp, Some(0.1));
+        assert!((polyline_length(&cut) - 0.1).abs() < 1e-3);
+    }
+
+    #[test]
+    fn solved_frequency_meets_the_curvature_target() {
+        for target in [0.05f32, 0.1, 0.2] {
+            let l = line(0.3);
+            let mut cp = CurlParams { radius: 0.01, roundness: 0.8, phase: 0.0, omega: 0.0 };
+            cp.omega = solve_omega(&l, &mut cp, Some(0.3), 100, target);
+            let got = resampled_c_mean(&apply_curl(&l, &cp, Some(0.3)), 100);
+            assert!((got - target).abs() < 0.02 * target, "target {target}: got {got}");
+        }
+        // A centreline that already bends enough gets no curl.
+        let bent: Vec<Vec3> = (0..FINE)
+            .map(|i| {
+                let a = 6.0 * i as f32 / (FINE - 1) as f32;
+                Vec3::new(a.cos(), a.sin(), 0.0) * 0.05
+            })
+            .collect();
+        let mut cp = CurlParams { radius: 0.01, roundness: 1.0, phase: 0.0, omega: 0.0 };
+        assert_eq!(solve_omega(&bent, &mut cp, None, 100, 0.02), 0.0);
+    }
+
+    #[test]
+    fn smooth_noise_is_bounded_and_smooth() {
+        let n = SmoothNoise::new(3, 0.1);
+        let mut prev = n.at(Vec3::ZERO);
+        for i in 1..1000 {
+            let v = n.at(Vec3::new(i as f32 * 1e-4, 0.0, 0.0));
+            assert!(v.abs() <= 2.0);
+            assert!((v - prev).abs() < 0.02);
+            prev = v;
+        }
+    }
 }

@@ -20,6 +20,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod dense;
 pub mod grow;
 pub mod metrics;
 pub mod preview;
@@ -27,6 +28,7 @@ pub mod roots;
 pub mod style;
 pub mod surface;
 
+pub use dense::{densify, Dense};
 pub use grow::{grow_guides, GrowOptions, Guides, HairError};
 pub use roots::Root;
 pub use strandhead_spec::hair_words::HairSpec;

@@ -146,7 +146,8 @@ fn render_view(scene: &Scene, view: View, w: u32, h: u32, (lo, hi): (Vec3, Vec3)
             let occl = 0.35 + 0.65 * ((sdf - 0.001) / 0.012).clamp(0.0, 1.0);
             let tip = 1.0 - 0.15 * (j as f32 / n as f32);
             let shade = (0.12 + 0.88 * diffuse) * occl * tip;
-            let c = hair.map(|h| h * shade + 0.22 * spec * occl);
+            // Primary highlight white, secondary (transmitted) tinted by the hair.
+            let c = hair.map(|h| h * shade + (0.06 + 0.5 * h) * spec * occl);
             let (a, za) = project(p0);
             let (b, zb) = project(p1);
             let len = a.distance(b);

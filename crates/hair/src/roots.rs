@@ -29,19 +29,14 @@ pub struct Root {
 
 /// Samples up to `count` blue-noise roots on the scalp. `density(p, hairline_distance)`
 /// in 0..1 scales the local density (1 = full). Deterministic for a given seed.
-pub fn sample_roots(
-    head: &dyn HeadSurface,
-    count: usize,
-    density: &dyn Fn(Vec3, f32) -> f32,
-    seed: u64,
-) -> Vec<Root> {
+pub fn sample_roots(head: &dyn HeadSurface, count: usize, density: &dyn Fn(Vec3, f32) -> f32, seed: u64) -> Vec<Root> {
     let mesh = head.scalp_mesh();
     let uvs = head.scalp_uv();
     let normals = head.scalp_normals();
     if count == 0 || mesh.faces.is_empty() {
         return Vec::new();
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_0f_2007);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_f007);
     // Area CDF over triangles.
     let mut cdf = Vec::with_capacity(mesh.faces.len());
     let mut total = 0.0f64;

@@ -119,14 +119,14 @@ impl StyleParams {
         match spec.style {
             Style::Bald => {}
             Style::BuzzCut => {
-                p.lift = 0.35;
-                p.bend = 0.006;
+                p.lift = 0.3;
+                p.bend = 0.01;
                 p.side_length = 0.8;
                 p.gravity = 0.0;
                 p.layer_rate = 0.0;
                 p.max_layer = 0.0;
                 p.clump_strength = 0.0;
-                p.noise = 0.05;
+                p.noise = 0.02;
             }
             Style::Crew => {
                 p.side_length = 0.45;
@@ -139,7 +139,7 @@ impl StyleParams {
                 p.gravity = 0.0;
                 p.side_length = 0.45;
                 p.clump_size = 14;
-                p.clump_strength = 0.8;
+                p.clump_strength = 0.6;
                 p.noise = 0.06;
             }
             Style::Mohawk => {
@@ -156,7 +156,7 @@ impl StyleParams {
             Style::SlickedBack => {
                 p.flow = Flow::Back;
                 p.lift = 0.25;
-                p.bend = 0.015;
+                p.bend = 0.025;
                 p.gravity = 0.15;
                 p.side_length = 0.55;
                 p.layer_rate = 0.05;
@@ -230,11 +230,14 @@ impl StyleParams {
                 p.flow = Flow::Ponytail;
                 p.lift = 0.15;
                 p.bend = 0.015;
-                p.gravity = 1.0;
+                // Combed up to the band; the tail hangs by its own path.
+                p.gravity = 0.0;
                 p.side_length = 1.0;
                 p.layer_rate = 0.02;
                 p.max_layer = 0.004;
-                p.clump_strength = 0.25;
+                // The bundle is the clump: clumping by point index would tear strands that
+                // reach the tie at different distances.
+                p.clump_strength = 0.0;
                 p.noise = 0.05;
                 p.curl_radius = 0.01;
                 p.curl_roundness = 0.4;
@@ -247,7 +250,7 @@ impl StyleParams {
                 p.side_length = 1.0;
                 p.layer_rate = 0.02;
                 p.max_layer = 0.004;
-                p.clump_strength = 0.15;
+                p.clump_strength = 0.0;
                 p.noise = 0.04;
                 p.curl_radius = 0.006;
                 p.curl_roundness = 0.4;
