@@ -20,6 +20,10 @@ enum Command {
     Prism(cmd::prism::Args),
     /// Convert hair between .data, .ply, .obj and .usda (chosen by extension).
     Convert(cmd::convert::Args),
+    /// Prompt → head + procedural strand hair (guides, dense, USD, metrics, preview) in one folder.
+    Hair(cmd::hair::Args),
+    /// List the hairstyle library with each generator's parameters.
+    Styles(cmd::styles::Args),
     /// Micro-benchmarks; each prints one JSON line.
     #[command(subcommand)]
     Bench(cmd::bench::BenchCommand),
@@ -30,6 +34,8 @@ fn main() {
     let result = match cli.command {
         Command::Prism(a) => cmd::prism::run(a),
         Command::Convert(a) => cmd::convert::run(a),
+        Command::Hair(a) => cmd::hair::run(a),
+        Command::Styles(a) => cmd::styles::run(a),
         Command::Bench(a) => cmd::bench::run(a),
     };
     if let Err(e) = result {
