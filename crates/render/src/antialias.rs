@@ -144,11 +144,11 @@ fn pair_event(ctx: &Ctx, p: usize, q: usize) -> Option<AaEvent> {
     let t = r.tri[front] as usize - 1;
     let f = ctx.faces[t];
     let (w, h) = (r.width as f32, r.height as f32);
-    let area = facing(ctx.clip, f, w, h)?;
-    if area == 0.0 {
+    let s = f.map(|i| screen(ctx.clip[i as usize], w, h));
+    let area = edge_fn(s[0], s[1], s[2]);
+    if area == 0.0 || !area.is_finite() {
         return None;
     }
-    let s = f.map(|i| screen(ctx.clip[i as usize], w, h));
     let (pf, po) = (pixel_center(front, r.width), pixel_center(other, r.width));
     let sg = area.signum();
     let mut best: Option<(f32, usize)> = None;
@@ -164,11 +164,16 @@ fn pair_event(ctx: &Ctx, p: usize, q: usize) -> Option<AaEvent> {
     }
     let (s_cross, e) = best?;
     let n = ctx.topo.neighbours[t][e];
-    let silhouette = n == NO_NEIGHBOUR
-        || match facing(ctx.clip, ctx.faces[n as usize], w, h) {
-            None => true,
-            Some(na) => na.signum() != sg,
-        };
+    // The rasteriser recorded every triangle's orientation (0: rejected, e.g. behind the
+    // near plane); an unrecorded raster (built by hand) falls back to projecting.
+    let neighbour_facing = |n: usize| -> f32 {
+        match r.facing.get(n) {
+            // Recorded in y-up pixel space; `sg` is in y-down screen space: opposite signs.
+            Some(&f) => -(f as f32),
+            None => facing(ctx.clip, ctx.faces[n], w, h).map_or(0.0, f32::signum),
+        }
+    };
+    let silhouette = n == NO_NEIGHBOUR || neighbour_facing(n as usize) != sg;
     if !silhouette {
         return None;
     }
@@ -198,7 +203,7 @@ pub fn antialias(
     faces: &[[u32; 3]],
     topo: &Topology,
 ) -> Result<Antialiased, RenderError> {
-    crate::raster::validate(clip.len(), faces, raster.width, raster.height)?;
+    crate::raster::validate_raster(raster, clip.len(), faces)?;
     check_len("color", raster.tri.len() * channels, color.len())?;
     check_len("topology", faces.len(), topo.neighbours.len())?;
     let ctx = Ctx { raster, clip, faces, topo };
@@ -236,7 +241,7 @@ pub fn antialias_backward(
     events: &[AaEvent],
     grad_out: &[f32],
 ) -> Result<AntialiasGrad, RenderError> {
-    crate::raster::validate(clip.len(), faces, raster.width, raster.height)?;
+    crate::raster::validate_raster(raster, clip.len(), faces)?;
     check_len("color", raster.tri.len() * channels, color.len())?;
     check_len("grad_out", color.len(), grad_out.len())?;
     let mut gc = grad_out.to_vec();

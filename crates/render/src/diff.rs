@@ -9,6 +9,7 @@ use crate::interpolate::{interpolate, interpolate_backward};
 use crate::raster::{check_len, rasterize, rasterize_backward, Raster, RasterOptions};
 use crate::RenderError;
 use glam::{Vec3, Vec4};
+use rayon::prelude::*;
 
 /// Rasterised geometry of one view, shared by the passes of that view.
 #[derive(Clone, Debug)]
@@ -46,7 +47,7 @@ impl Frame {
 pub struct NormalMap {
     /// Antialiased (n + 1)/2 per pixel, RGB, black background.
     pub image: Vec<f32>,
-    camera_normals: Vec<f32>,
+    /// Interpolated world-space normals (before rotation and normalisation).
     interpolated: Vec<f32>,
     encoded: Vec<f32>,
     events: Vec<AaEvent>,
@@ -60,20 +61,31 @@ pub fn normal_map(
     topo: &Topology,
 ) -> Result<NormalMap, RenderError> {
     check_len("normals", frame.clip.len(), normals.len())?;
+    // World normals are interpolated and rotated per pixel (the rotation is linear, so this
+    // equals interpolating camera-space normals, without a pass over every vertex).
+    let world: &[f32] = vec3_floats(normals);
+    let interpolated = interpolate(world, 3, faces, &frame.raster)?;
     let rot = frame.camera.view_rotation();
-    let camera_normals: Vec<f32> = normals.iter().flat_map(|n| (rot * *n).to_array()).collect();
-    let interpolated = interpolate(&camera_normals, 3, faces, &frame.raster)?;
     let mut encoded = vec![0.0f32; interpolated.len()];
-    for i in 0..frame.raster.tri.len() {
-        if frame.raster.tri[i] == 0 {
-            continue;
-        }
-        let n = Vec3::from_slice(&interpolated[3 * i..3 * i + 3]).normalize_or_zero();
-        let e = (n + Vec3::ONE) * 0.5;
-        encoded[3 * i..3 * i + 3].copy_from_slice(&e.to_array());
-    }
+    encoded
+        .par_chunks_mut(3)
+        .zip(interpolated.par_chunks(3))
+        .zip(frame.raster.tri.par_iter())
+        .with_min_len(4096)
+        .for_each(|((e, m), &t)| {
+            if t != 0 {
+                let n = (rot * Vec3::from_slice(m)).normalize_or_zero();
+                e.copy_from_slice(&((n + Vec3::ONE) * 0.5).to_array());
+            }
+        });
     let aa = antialias(&encoded, 3, &frame.raster, &frame.clip, faces, topo)?;
-    Ok(NormalMap { image: aa.color, camera_normals, interpolated, encoded, events: aa.events })
+    Ok(NormalMap { image: aa.color, interpolated, encoded, events: aa.events })
+}
+
+/// A slice of `Vec3` seen as `3n` floats (glam's `Vec3` is `#[repr(C)]` x, y, z).
+fn vec3_floats(v: &[Vec3]) -> &[f32] {
+    // SAFETY: Vec3 is three f32 with no padding, so n of them are 3n contiguous f32.
+    unsafe { std::slice::from_raw_parts(v.as_ptr() as *const f32, v.len() * 3) }
 }
 
 impl NormalMap {
@@ -94,35 +106,39 @@ pub struct VertexGrad {
 /// Backward of [`normal_map`] from dL/dimage (RGB per pixel).
 pub fn normal_map_backward(
     frame: &Frame,
+    normals: &[Vec3],
     faces: &[[u32; 3]],
     map: &NormalMap,
     grad_image: &[f32],
 ) -> Result<VertexGrad, RenderError> {
+    check_len("normals", frame.clip.len(), normals.len())?;
     let r = &frame.raster;
     let aa = antialias_backward(&map.encoded, 3, r, &frame.clip, faces, &map.events, grad_image)?;
-    // Through the encoding and the per-pixel normalisation.
+    // Through the encoding, the per-pixel normalisation and the rotation, back to the
+    // interpolated world normals: g_world = Rᵀ (I − n nᵀ) g / |R m|.
+    let rot = frame.camera.view_rotation();
+    let rot_t = rot.transpose();
     let mut g_interp = vec![0.0f32; aa.color.len()];
-    for i in 0..r.tri.len() {
+    g_interp.par_chunks_mut(3).enumerate().with_min_len(4096).for_each(|(i, out)| {
         if r.tri[i] == 0 {
-            continue;
+            return;
         }
-        let m = Vec3::from_slice(&map.interpolated[3 * i..3 * i + 3]);
+        let m = rot * Vec3::from_slice(&map.interpolated[3 * i..3 * i + 3]);
         let l = m.length();
         if l <= 0.0 {
-            continue;
+            return;
         }
         let n = m / l;
         let g = Vec3::from_slice(&aa.color[3 * i..3 * i + 3]) * 0.5;
-        let gm = (g - n * n.dot(g)) / l;
-        g_interp[3 * i..3 * i + 3].copy_from_slice(&gm.to_array());
-    }
-    let ig = interpolate_backward(&map.camera_normals, 3, faces, r, &g_interp)?;
+        out.copy_from_slice(&(rot_t * ((g - n * n.dot(g)) / l)).to_array());
+    });
+    let world = vec3_floats(normals);
+    let ig = interpolate_backward(world, 3, faces, r, &g_interp)?;
     let mut g_clip = rasterize_backward(&frame.clip, faces, r, &ig.bary)?;
     for (a, b) in g_clip.iter_mut().zip(&aa.clip) {
         *a += *b;
     }
-    let rot_t = frame.camera.view_rotation().transpose();
-    let normals = ig.attr.chunks_exact(3).map(|g| rot_t * Vec3::from_slice(g)).collect();
+    let normals = ig.attr.chunks_exact(3).map(Vec3::from_slice).collect();
     Ok(VertexGrad { positions: frame.clip_backward(&g_clip), normals })
 }
 

@@ -27,7 +27,7 @@ pub fn interpolate(
 ) -> Result<Vec<f32>, RenderError> {
     check_attr(attr, channels)?;
     let nv = attr.len() / channels.max(1);
-    crate::raster::validate(nv, faces, raster.width, raster.height)?;
+    crate::raster::validate_raster(raster, nv, faces)?;
     let mut out = vec![0.0f32; raster.tri.len() * channels];
     out.par_chunks_mut(channels * raster.width).enumerate().for_each(|(row, o)| {
         for col in 0..raster.width {
@@ -71,7 +71,7 @@ pub fn interpolate_backward(
 ) -> Result<InterpolateGrad, RenderError> {
     check_attr(attr, channels)?;
     let nv = attr.len() / channels;
-    crate::raster::validate(nv, faces, raster.width, raster.height)?;
+    crate::raster::validate_raster(raster, nv, faces)?;
     check_len("grad_out", raster.tri.len() * channels, grad_out.len())?;
     // Barycentric gradients are per pixel (parallel); attribute gradients are a scatter,
     // done serially in pixel order so that float sums are reproducible.

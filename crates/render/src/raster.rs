@@ -70,6 +70,10 @@ pub struct Raster {
     pub bary: Vec<[f32; 2]>,
     /// NDC depth z/w in [−1, 1] (0 where empty).
     pub depth: Vec<f32>,
+    /// Per triangle: +1 counter-clockwise on screen (front-facing), −1 clockwise, 0 when
+    /// rejected (near plane, guard band, or zero area). The antialias pass uses it to find
+    /// silhouette edges without re-projecting neighbours.
+    pub facing: Vec<i8>,
 }
 
 impl Raster {
@@ -106,11 +110,45 @@ pub(crate) fn validate(clip_len: usize, faces: &[[u32; 3]], width: usize, height
     if faces.len() >= u32::MAX as usize {
         return Err(RenderError::TooManyTriangles(faces.len()));
     }
-    if let Some((face, &f)) =
-        faces.par_iter().enumerate().find_first(|(_, f)| f.iter().any(|&i| i as usize >= clip_len))
-    {
+    // A max-reduction (vectorises, reads the faces once); the slow search for the first
+    // offending face runs only on the error path.
+    let max = faces.par_chunks(1 << 16).map(|c| c.iter().flatten().copied().max().unwrap_or(0)).max();
+    if max.is_some_and(|m| m as usize >= clip_len) {
+        let (face, f) = faces.iter().enumerate().find(|(_, f)| f.iter().any(|&i| i as usize >= clip_len)).unwrap();
         let index = *f.iter().find(|&&i| i as usize >= clip_len).unwrap();
         return Err(RenderError::FaceIndex { face, index, vertices: clip_len });
+    }
+    Ok(())
+}
+
+/// Checks a raster against the faces and vertex count an operation is given: sizes, and
+/// the faces of every covered pixel (the only ones the per-pixel operations touch), so the
+/// check costs O(pixels), not O(faces).
+pub(crate) fn validate_raster(raster: &Raster, vertices: usize, faces: &[[u32; 3]]) -> Result<(), RenderError> {
+    let (width, height) = (raster.width, raster.height);
+    if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
+        return Err(RenderError::BadSize { width, height });
+    }
+    check_len("raster", width * height, raster.tri.len())?;
+    check_len("raster barycentrics", width * height, raster.bary.len())?;
+    check_len("raster depth", width * height, raster.depth.len())?;
+    let bad =
+        raster.tri.par_iter().with_min_len(4096).find_any(|&&t| {
+            t != 0 && faces.get(t as usize - 1).is_none_or(|f| f.iter().any(|&i| i as usize >= vertices))
+        });
+    if let Some(&t) = bad {
+        let face = t as usize - 1;
+        return match faces.get(face) {
+            None => Err(RenderError::Length {
+                what: "faces (the raster refers to more)",
+                expected: face + 1,
+                found: faces.len(),
+            }),
+            Some(f) => {
+                let index = *f.iter().find(|&&i| i as usize >= vertices).unwrap();
+                Err(RenderError::FaceIndex { face, index, vertices })
+            }
+        };
     }
     Ok(())
 }
@@ -159,8 +197,9 @@ struct Target<'a> {
 }
 
 enum Outcome {
-    Done,
-    Large,
+    /// Drawn (or nothing to draw), with the triangle's screen orientation.
+    Done(i8),
+    Large(i8),
 }
 
 /// Rasterises triangle `t` into `target`, restricted to the pixel box `clip_box`
@@ -174,20 +213,21 @@ fn raster_triangle(
     clip_box: Option<(i64, i64, i64, i64)>,
 ) -> Outcome {
     if v.iter().any(|p| p.x == INVALID) {
-        return Outcome::Done;
+        return Outcome::Done(0);
     }
     let (mut x, mut y) = ([v[0].x as i64, v[1].x as i64, v[2].x as i64], [v[0].y as i64, v[1].y as i64, v[2].y as i64]);
     let mut z = [v[0].z, v[1].z, v[2].z];
-    if z.iter().all(|&d| d > 1.0) {
-        return Outcome::Done;
-    }
     let mut area = (x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0]);
     if area == 0 {
-        return Outcome::Done;
+        return Outcome::Done(0);
+    }
+    let facing: i8 = if area > 0 { 1 } else { -1 };
+    if z.iter().all(|&d| d > 1.0) {
+        return Outcome::Done(facing);
     }
     if area < 0 {
         if cull == Cull::Back {
-            return Outcome::Done;
+            return Outcome::Done(facing);
         }
         // Make it counter-clockwise for coverage; barycentrics are computed later from the
         // original vertex order, so this does not change them.
@@ -201,7 +241,7 @@ fn raster_triangle(
     let (w, h) = (target.width as i64, target.height as i64);
     let (mut c0, mut c1, mut r0, mut r1) = (c0.max(0), c1.min(w - 1), r0.max(0), r1.min(h - 1));
     if c0 > c1 || r0 > r1 {
-        return Outcome::Done;
+        return Outcome::Done(facing);
     }
     match clip_box {
         Some((bc0, bc1, br0, br1)) => {
@@ -210,12 +250,12 @@ fn raster_triangle(
             r0 = r0.max(br0);
             r1 = r1.min(br1);
             if c0 > c1 || r0 > r1 {
-                return Outcome::Done;
+                return Outcome::Done(facing);
             }
         }
         None => {
             if (c1 - c0 + 1) * (r1 - r0 + 1) > LARGE_TRIANGLE_PIXELS {
-                return Outcome::Large;
+                return Outcome::Large(facing);
             }
         }
     }
@@ -236,12 +276,12 @@ fn raster_triangle(
         step_y[e] = dx * SUB;
     }
     // Depth plane in pixel units: z(px, py) = z0 + zx (px − x0) + zy (py − y0).
-    let af = area as f32 / (SUB * SUB) as f32;
+    let inv_af = (SUB * SUB) as f32 / area as f32;
     let (d1x, d1y) = ((x[1] - x[0]) as f32 / SUB as f32, (y[1] - y[0]) as f32 / SUB as f32);
     let (d2x, d2y) = ((x[2] - x[0]) as f32 / SUB as f32, (y[2] - y[0]) as f32 / SUB as f32);
     let (dz1, dz2) = (z[1] - z[0], z[2] - z[0]);
-    let zx = (d2y * dz1 - d1y * dz2) / af;
-    let zy = (d1x * dz2 - d2x * dz1) / af;
+    let zx = (d2y * dz1 - d1y * dz2) * inv_af;
+    let zy = (d1x * dz2 - d2x * dz1) * inv_af;
     let fx0 = (px0 - x[0]) as f32 / SUB as f32;
     let fy0 = (py0 - y[0]) as f32 / SUB as f32;
     let tid = t as u64;
@@ -270,7 +310,7 @@ fn raster_triangle(
         row_start[1] += step_y[1];
         row_start[2] += step_y[2];
     }
-    Outcome::Done
+    Outcome::Done(facing)
 }
 
 /// Rasterises `faces` over clip-space vertices `clip` into a `width × height` image.
@@ -297,17 +337,23 @@ pub fn rasterize(
     let zbuf: Vec<AtomicU64> = (0..width * height).map(|_| AtomicU64::new(u64::MAX)).collect();
     let target = Target { zbuf: &zbuf, width, height };
     const CHUNK: usize = 8192;
+    let mut facing = vec![0i8; faces.len()];
     let large: Vec<u32> = faces
         .par_chunks(CHUNK)
+        .zip(facing.par_chunks_mut(CHUNK))
         .enumerate()
-        .map(|(ci, chunk)| {
+        .map(|(ci, (chunk, fc))| {
             let mut large = Vec::new();
             for (k, f) in chunk.iter().enumerate() {
                 let t = ci * CHUNK + k;
                 let v = [screen[f[0] as usize], screen[f[1] as usize], screen[f[2] as usize]];
-                if let Outcome::Large = raster_triangle(t, v, opts.cull, &target, None) {
-                    large.push(t as u32);
-                }
+                fc[k] = match raster_triangle(t, v, opts.cull, &target, None) {
+                    Outcome::Done(s) => s,
+                    Outcome::Large(s) => {
+                        large.push(t as u32);
+                        s
+                    }
+                };
             }
             large
         })
@@ -326,7 +372,9 @@ pub fn rasterize(
         });
     }
     drop(screen);
-    Ok(resolve(clip, faces, width, height, &zbuf))
+    let mut r = resolve(clip, faces, width, height, &zbuf);
+    r.facing = facing;
+    Ok(r)
 }
 
 /// Per pixel: decodes the winning triangle and computes its perspective-correct
@@ -354,7 +402,7 @@ fn resolve(clip: &[Vec4], faces: &[[u32; 3]], width: usize, height: usize, zbuf:
             }
         },
     );
-    Raster { width, height, tri, bary, depth }
+    Raster { width, height, tri, bary, depth, facing: Vec::new() }
 }
 
 /// Perspective-correct barycentrics of NDC point (px, py) in the clip-space triangle `c`,
@@ -389,7 +437,7 @@ pub fn rasterize_backward(
     raster: &Raster,
     grad_bary: &[[f32; 2]],
 ) -> Result<Vec<Vec4>, RenderError> {
-    validate(clip.len(), faces, raster.width, raster.height)?;
+    validate_raster(raster, clip.len(), faces)?;
     check_len("grad_bary", raster.tri.len(), grad_bary.len())?;
     let (w, h) = (raster.width, raster.height);
     let contrib: Vec<(u32, [Vec4; 3])> = (0..w * h)

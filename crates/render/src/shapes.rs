@@ -2,7 +2,8 @@
 //! mesh is available): UV ellipsoids and boxes, counter-clockwise from outside.
 
 use glam::Vec3;
-use strandhead_geom::TriMesh;
+use rand::{Rng, SeedableRng};
+use strandhead_geom::{StrandSet, TriMesh};
 
 /// A closed UV ellipsoid with semi-axes `radii` around `center`: `rings` latitude bands
 /// (≥ 2) and `segments` longitude steps (≥ 3); `2·segments·(rings − 1)` triangles.
@@ -57,6 +58,57 @@ pub fn standin_head() -> TriMesh {
     ellipsoid(Vec3::new(0.0, 1.72, 0.0), Vec3::new(0.078, 0.115, 0.098), 86, 176)
 }
 
+/// A seeded synthetic groom on an ellipsoidal head (centre `center`, semi-axes `radii`):
+/// `strands` strands of `points` points, rooted on the crown and back of the head (the
+/// face, front of the ellipsoid below the hairline, is left bare), leaving along the
+/// surface normal and bending down under a gravity-like pull while kept just outside the
+/// ellipsoid; lengths 0.18–0.3 m with a slight per-strand wave. For benchmarks and tests.
+pub fn groom_on_ellipsoid(center: Vec3, radii: Vec3, strands: usize, points: usize, seed: u64) -> StrandSet {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let points = points.max(2);
+    let mut set = StrandSet::with_capacity(strands, strands * points);
+    let inside = |p: Vec3| ((p - center) / radii).length();
+    while set.num_strands() < strands {
+        // Uniform direction on the upper part of the sphere, then onto the ellipsoid.
+        let y: f32 = rng.gen_range(-0.25..1.0);
+        let ph: f32 = rng.gen_range(0.0..std::f32::consts::TAU);
+        let r = (1.0 - y * y).max(0.0).sqrt();
+        let d = Vec3::new(r * ph.sin(), y, r * ph.cos());
+        // Bare face: in front (z > 0.35) below the hairline (y < 0.55).
+        if d.z > 0.35 && d.y < 0.55 {
+            continue;
+        }
+        let root = center + d * radii;
+        let normal = (d / radii).normalize();
+        let length: f32 = rng.gen_range(0.18..0.3);
+        let step = length / (points - 1) as f32;
+        let wave_phase: f32 = rng.gen_range(0.0..std::f32::consts::TAU);
+        let wave_amp: f32 = rng.gen_range(0.0..0.25);
+        let side = normal.cross(Vec3::Y).normalize_or(Vec3::X);
+        let mut p = root;
+        let mut dir = normal;
+        let mut pts = Vec::with_capacity(points);
+        pts.push(p);
+        for j in 1..points {
+            let t = j as f32 / (points - 1) as f32;
+            dir = (dir + Vec3::new(0.0, -0.09, 0.0) + side * (wave_amp * (t * 18.0 + wave_phase).sin() * 0.12))
+                .normalize();
+            p += dir * step;
+            // Keep the strand 3 mm off the head surface (a cheap collision response).
+            let k = inside(p);
+            let lim = 1.0 + 0.003 / radii.min_element();
+            if k < lim {
+                p = center + (p - center) * (lim / k);
+                let n = ((p - center) / (radii * radii)).normalize();
+                dir = (dir - n * dir.dot(n).min(0.0)).normalize_or(Vec3::NEG_Y);
+            }
+            pts.push(p);
+        }
+        set.push_strand(&pts);
+    }
+    set
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -72,5 +124,19 @@ mod tests {
         assert!(b.is_closed_consistent());
         assert!((b.signed_volume() - 6.0).abs() < 1e-6);
         assert_eq!(standin_head().faces.len(), 29_920);
+    }
+
+    #[test]
+    fn groom_is_seeded_rooted_on_the_head_and_outside_it() {
+        let (c, r) = (Vec3::new(0.0, 1.72, 0.0), Vec3::new(0.078, 0.115, 0.098));
+        let a = groom_on_ellipsoid(c, r, 50, 30, 4);
+        assert_eq!(a, groom_on_ellipsoid(c, r, 50, 30, 4));
+        assert_ne!(a, groom_on_ellipsoid(c, r, 50, 30, 5));
+        assert_eq!(a.uniform_points(), Some(30));
+        for s in a.iter() {
+            assert!((((s[0] - c) / r).length() - 1.0).abs() < 1e-4);
+            assert!(s[1..].iter().all(|p| ((*p - c) / r).length() > 1.0));
+            assert!(s[29].y < s[0].y);
+        }
     }
 }

@@ -204,7 +204,7 @@ fn normal_map_gradients_match_finite_differences() {
     let nm = normal_map(&f, &normals, &m.faces, &topo).unwrap();
     assert!(nm.image.iter().all(|v| (0.0..=1.0 + 1e-6).contains(v)));
     let w = weights(SIZE * SIZE * 3, 13);
-    let g = normal_map_backward(&f, &m.faces, &nm, &w).unwrap();
+    let g = normal_map_backward(&f, &normals, &m.faces, &nm, &w).unwrap();
     let loss_p = |p: &[Vec3]| {
         let f = Frame::new(&cam, p, &m.faces, SIZE, SIZE, opts).unwrap();
         let nm = normal_map(&f, &normals, &m.faces, &topo).unwrap();

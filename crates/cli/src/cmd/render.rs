@@ -1,0 +1,368 @@
+//! `strandhead render DIR -o FILE.png|FILE.gif`: previews of an output folder (head mesh +
+//! hair) through the differentiable rasteriser; and `strandhead bench render`.
+
+use anyhow::{bail, Context};
+use glam::Vec3;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use strandhead_geom::prism::{self, PrismConfig, Radius};
+use strandhead_geom::{StrandMesh, StrandSet, TriMesh};
+use strandhead_render::camera::{orbit_eye, Camera, HeadCameraSampler, HeadNormalization};
+use strandhead_render::image::{save_gif, srgb_to_linear, Image};
+use strandhead_render::passes::{render_pass, Pass};
+use strandhead_render::scene::{Material, Scene};
+use strandhead_render::{diff, shapes, Cull, RasterOptions, Topology};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Output folder holding head.obj (or head.ply) and hair.data / hair_guides.data (or
+    /// .ply / .obj / .usda); colours are taken from spec.json or other JSON metadata there.
+    pub dir: PathBuf,
+    /// Output image: .png (one view or a grid of several), or .gif with --turntable.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Comma-separated views: front, left, back, right, top.
+    #[arg(long, default_value = "front")]
+    pub views: String,
+    /// Side of each view in pixels.
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(16..=4096))]
+    pub size: u32,
+    /// shaded, normal, depth, mask or albedo.
+    #[arg(long, default_value = "shaded")]
+    pub pass: String,
+    /// Render N views around the head into an animated GIF (-o must end in .gif).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=720))]
+    pub turntable: Option<u32>,
+    /// Also write the camera of each view to this JSON file (intrinsics, world-to-camera).
+    #[arg(long)]
+    pub camera_json: Option<PathBuf>,
+}
+
+const SKIN_SRGB: [f32; 3] = [0.80, 0.62, 0.52];
+const HAIR_SRGB: [f32; 3] = [0.24, 0.15, 0.09];
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let pass: Pass = a.pass.parse().with_context(|| "--pass")?;
+    let size = a.size as usize;
+    let (scene, center, radius) = load_scene(&a.dir)?;
+    let topo = Topology::new(&scene.faces);
+    let views: Vec<(String, Camera)> = match a.turntable {
+        Some(n) => {
+            if a.output.extension().and_then(|e| e.to_str()) != Some("gif") {
+                bail!("--turntable writes an animated GIF: {} must end in .gif", a.output.display());
+            }
+            (0..n).map(|k| (format!("az{k}"), view_camera(center, radius, 360.0 * k as f32 / n as f32, 8.0))).collect()
+        }
+        None => a
+            .views
+            .split(',')
+            .map(|v| {
+                let v = v.trim();
+                let (az, el) = match v {
+                    "front" => (0.0, 0.0),
+                    "left" => (90.0, 0.0),
+                    "back" => (180.0, 0.0),
+                    "right" => (-90.0, 0.0),
+                    "top" => (0.0, 90.0),
+                    _ => bail!("--views: unknown view {v:?} (front, left, back, right, top)"),
+                };
+                Ok((v.to_string(), view_camera(center, radius, az, el)))
+            })
+            .collect::<anyhow::Result<_>>()?,
+    };
+    let images: Vec<Image> = views
+        .iter()
+        .map(|(name, cam)| {
+            render_pass(&scene, &topo, cam, pass, size).with_context(|| format!("rendering view {name}"))
+        })
+        .collect::<anyhow::Result<_>>()?;
+    if let Some(path) = &a.camera_json {
+        let cams: serde_json::Map<String, Value> =
+            views.iter().map(|(n, c)| (n.clone(), serde_json::to_value(c.to_json(size, size)).unwrap())).collect();
+        let text = serde_json::to_string_pretty(&Value::Object(cams))? + "\n";
+        strandhead_render::image::write_atomic(path, text.as_bytes())?;
+    }
+    if a.turntable.is_some() {
+        save_gif(&images, 8, &a.output)?;
+    } else {
+        let ext = a.output.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if !ext.eq_ignore_ascii_case("png") {
+            bail!("{}: the output must be a .png (or a .gif with --turntable)", a.output.display());
+        }
+        let cols = images.len().min(5);
+        Image::grid(&images, cols)?.save_png(&a.output)?;
+    }
+    eprintln!("wrote {} ({} view(s), {} triangles)", a.output.display(), images.len(), scene.num_faces());
+    Ok(())
+}
+
+/// A camera orbiting the scene's bounding sphere so that it fills most of the frame.
+fn view_camera(center: Vec3, radius: f32, az: f32, el: f32) -> Camera {
+    let fovy = 30.0f32;
+    let dist = radius * 1.08 / (0.5 * fovy).to_radians().sin();
+    let el = el.clamp(-89.9, 90.0);
+    let eye = center + orbit_eye(az, el, dist);
+    Camera::look_at(eye, center, fovy, dist - 2.0 * radius, dist + 2.0 * radius)
+}
+
+fn first_existing(dir: &Path, names: &[&str]) -> Option<PathBuf> {
+    names.iter().map(|n| dir.join(n)).find(|p| p.is_file())
+}
+
+/// Loads head and hair from an output folder into a scene; returns it with the centre and
+/// radius to frame.
+fn load_scene(dir: &Path) -> anyhow::Result<(Scene, Vec3, f32)> {
+    if !dir.is_dir() {
+        bail!("{} is not a folder", dir.display());
+    }
+    let meta = read_metadata(dir);
+    let skin = find_color(&meta, &["skin"]).unwrap_or(SKIN_SRGB);
+    let hair_color = find_color(&meta, &["hair"]).unwrap_or(HAIR_SRGB);
+    let mut scene = Scene::new();
+    let head_path = first_existing(dir, &["head.obj", "head.ply", "bald_head.obj", "mesh.obj"]);
+    let mut head_mesh: Option<TriMesh> = None;
+    if let Some(p) = &head_path {
+        let m = strandhead_io::read_mesh(p).with_context(|| format!("reading the head mesh {}", p.display()))?;
+        let colour = m.colors.as_ref().map_or(skin, |c| average(c));
+        scene.add_mesh("head", Material::Skin, &m.mesh, Vec3::from_array(colour.map(srgb_to_linear)));
+        head_mesh = Some(m.mesh);
+    }
+    let hair_path = first_existing(
+        dir,
+        &["hair.data", "hair_guides.data", "hair.ply", "hair_guides.ply", "hair.obj", "hair.usda", "strands.data"],
+    );
+    if let Some(p) = &hair_path {
+        let groom = strandhead_io::read_groom(p).with_context(|| format!("reading the hair {}", p.display()))?;
+        let strands = groom.strands.filter(|_, s| s.len() >= 2);
+        if !strands.is_empty() {
+            let strands = match strands.uniform_points() {
+                Some(_) => strands,
+                None => strands.resample(100),
+            };
+            let center = head_mesh
+                .as_ref()
+                .and_then(|m| m.bounds())
+                .or_else(|| strands.bounds())
+                .map_or(Vec3::ZERO, |(lo, hi)| 0.5 * (lo + hi));
+            let mesh = prism_mesh(&strands, center)?;
+            // Per-strand colours from the file if present (kept only where every strand has one).
+            let kept: Vec<usize> =
+                (0..groom.strands.num_strands()).filter(|&i| groom.strands.strand_len(i) >= 2).collect();
+            let base: Vec<[f32; 3]> = match &groom.colors {
+                Some(c) if c.rgb.len() == groom.strands.num_strands() => {
+                    let lin = c.to_space(strandhead_io::ColorSpace::Linear);
+                    kept.iter().map(|&i| lin[i]).collect()
+                }
+                _ => vec![hair_color.map(srgb_to_linear); strands.num_strands()],
+            };
+            let albedo: Vec<Vec3> =
+                base.iter().enumerate().map(|(i, c)| Vec3::from_array(*c) * strand_jitter(i)).collect();
+            scene.add_strands("hair", &mesh, strands.points(), &albedo);
+        }
+    }
+    if scene.positions.is_empty() {
+        bail!(
+            "{}: found no head mesh (head.obj / head.ply) and no hair (hair.data / hair_guides.data …)",
+            dir.display()
+        );
+    }
+    let (c, r) = scene.bounding_sphere().context("empty scene")?;
+    Ok((scene, c, r.max(1e-3)))
+}
+
+/// ±12% brightness per strand (deterministic), so a groom does not shade as one sheet.
+fn strand_jitter(i: usize) -> f32 {
+    let x = (i as u32).wrapping_mul(2_654_435_761) >> 8;
+    0.88 + 0.24 * (x as f32 / (1 << 24) as f32)
+}
+
+/// Prism radius for previews: DESIGN's w = sqrt(A_scalp / (π N)), with the scalp area
+/// taken as 0.035 m² when the folder does not say, kept within 0.2–2 mm.
+fn preview_radius(n: usize) -> f32 {
+    (0.035 / (std::f32::consts::PI * n.max(1) as f32)).sqrt().clamp(0.0002, 0.002)
+}
+
+fn prism_mesh(strands: &StrandSet, center: Vec3) -> anyhow::Result<StrandMesh> {
+    let cfg = PrismConfig { sides: 4, center };
+    Ok(prism::prismatize(strands, Radius::Uniform(preview_radius(strands.num_strands())), &cfg)?)
+}
+
+fn average(c: &[[f32; 3]]) -> [f32; 3] {
+    let n = c.len().max(1) as f32;
+    let s = c.iter().fold([0.0; 3], |a, v| [a[0] + v[0], a[1] + v[1], a[2] + v[2]]);
+    s.map(|v| v / n)
+}
+
+/// Every JSON file in the folder (spec.json first), parsed; unreadable ones are skipped.
+fn read_metadata(dir: &Path) -> Vec<Value> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|rd| rd.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "json")).collect())
+        .unwrap_or_default();
+    files.sort_by_key(|p| (p.file_name().is_none_or(|n| n != "spec.json"), p.clone()));
+    files.iter().filter_map(|p| std::fs::read(p).ok()).filter_map(|b| serde_json::from_slice(&b).ok()).collect()
+}
+
+/// Finds a colour under a key that mentions one of `words` and "col" (color / colour /
+/// color_srgb …), anywhere in the JSON: [r, g, b] in 0–1 or 0–255, or "#rrggbb".
+fn find_color(meta: &[Value], words: &[&str]) -> Option<[f32; 3]> {
+    fn parse(v: &Value) -> Option<[f32; 3]> {
+        match v {
+            Value::Array(a) if a.len() >= 3 => {
+                let c: Vec<f32> = a.iter().take(3).filter_map(|x| x.as_f64()).map(|x| x as f32).collect();
+                if c.len() != 3 || c.iter().any(|x| !x.is_finite() || *x < 0.0) {
+                    return None;
+                }
+                let scale = if c.iter().any(|&x| x > 1.0) { 255.0 } else { 1.0 };
+                Some([c[0] / scale, c[1] / scale, c[2] / scale].map(|x| x.min(1.0)))
+            }
+            Value::String(s) if s.len() == 7 && s.starts_with('#') => {
+                let h = |i: usize| u8::from_str_radix(&s[i..i + 2], 16).ok().map(|x| x as f32 / 255.0);
+                Some([h(1)?, h(3)?, h(5)?])
+            }
+            Value::Object(o) => o.get("srgb").or_else(|| o.get("rgb")).and_then(parse),
+            _ => None,
+        }
+    }
+    fn walk(v: &Value, words: &[&str], in_ctx: bool) -> Option<[f32; 3]> {
+        match v {
+            Value::Object(o) => {
+                for (k, x) in o {
+                    let k = k.to_ascii_lowercase();
+                    let ctx = in_ctx || words.iter().any(|w| k.contains(w));
+                    if ctx && k.contains("col") {
+                        if let Some(c) = parse(x) {
+                            return Some(c);
+                        }
+                    }
+                    if let Some(c) = walk(x, words, ctx) {
+                        return Some(c);
+                    }
+                }
+                None
+            }
+            Value::Array(a) => a.iter().find_map(|x| walk(x, words, in_ctx)),
+            _ => None,
+        }
+    }
+    meta.iter().find_map(|m| walk(m, words, false))
+}
+
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    /// Number of K = 4 prism strands (100 points each) on the head.
+    #[arg(long, default_value_t = 3000, value_parser = clap::value_parser!(u32).range(0..=100_000))]
+    pub strands: u32,
+    /// Image side in pixels.
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(16..=4096))]
+    pub size: u32,
+    /// Timed runs (the median is reported).
+    #[arg(long, default_value_t = 9, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub runs: u32,
+    /// Head mesh (.obj / .ply); default: a 29 920-triangle ellipsoid stand-in.
+    #[arg(long)]
+    pub head: Option<PathBuf>,
+    /// Rasterise back faces too (nvdiffrast's default); by default they are culled.
+    #[arg(long)]
+    pub no_cull: bool,
+    /// Also write the benchmark scene to this folder (scene.json, positions.f32,
+    /// normals.f32, faces.u32, little-endian) for bench/render_llvmpipe.py.
+    #[arg(long)]
+    pub export: Option<PathBuf>,
+}
+
+fn export_scene(
+    dir: &Path,
+    positions: &[Vec3],
+    normals: &[Vec3],
+    faces: &[[u32; 3]],
+    cam: &Camera,
+    size: usize,
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let f32s = |v: &[Vec3]| -> Vec<u8> { v.iter().flat_map(|p| p.to_array()).flat_map(f32::to_le_bytes).collect() };
+    let write = |name: &str, b: &[u8]| strandhead_render::image::write_atomic(&dir.join(name), b);
+    write("positions.f32", &f32s(positions))?;
+    write("normals.f32", &f32s(normals))?;
+    write("faces.u32", &faces.iter().flatten().flat_map(|i| i.to_le_bytes()).collect::<Vec<u8>>())?;
+    let mut c = *cam;
+    c.aspect = 1.0;
+    let meta = json!({
+        "vertices": positions.len(),
+        "faces": faces.len(),
+        "size": size,
+        "view_proj_column_major": c.view_proj().to_cols_array(),
+        "view_rotation_column_major": c.view_rotation().to_cols_array(),
+    });
+    write("scene.json", (serde_json::to_string_pretty(&meta)? + "\n").as_bytes())?;
+    Ok(())
+}
+
+/// `strandhead bench render`: normal pass (rasterize + interpolate + normalise + antialias)
+/// forward and backward of a head plus prism hair, from a HumanNorm front camera.
+pub fn run_bench(a: BenchArgs) -> anyhow::Result<()> {
+    let head = match &a.head {
+        Some(p) => strandhead_io::read_mesh(p).with_context(|| format!("reading {}", p.display()))?.mesh,
+        None => shapes::standin_head(),
+    };
+    let (lo, hi) = head.bounds().context("the head mesh is empty")?;
+    let (c, radii) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+    let groom = shapes::groom_on_ellipsoid(c, radii, a.strands as usize, 100, 1);
+    let mut positions = head.positions.clone();
+    let mut normals = head.vertex_normals();
+    let mut faces = head.faces.clone();
+    if a.strands > 0 {
+        let mesh = prism::prismatize(
+            &groom,
+            Radius::Uniform(preview_radius(groom.num_strands())),
+            &PrismConfig { sides: 4, center: c },
+        )?;
+        let base = positions.len() as u32;
+        positions.extend_from_slice(mesh.positions());
+        normals.extend_from_slice(mesh.normals());
+        faces.extend(mesh.faces().iter().map(|f| f.map(|i| i + base)));
+    }
+    let norm = HeadNormalization::of_mesh(&head).context("degenerate head mesh")?;
+    let cam = norm.camera_to_world(&HeadCameraSampler::default().view_at(20.0, 5.0, 4.0, 42.0).camera);
+    let size = a.size as usize;
+    if let Some(dir) = &a.export {
+        export_scene(dir, &positions, &normals, &faces, &cam, size)?;
+    }
+    let t0 = std::time::Instant::now();
+    let topo = Topology::new(&faces);
+    let topology_ms = t0.elapsed().as_secs_f64() * 1e3;
+    // Back-face culling: the head and the prisms are closed, so culled triangles are never
+    // visible and the images (and gradients) are the same as without culling.
+    let opts = RasterOptions { cull: if a.no_cull { Cull::None } else { Cull::Back } };
+    let forward = || -> anyhow::Result<(diff::Frame, diff::NormalMap)> {
+        let f = diff::Frame::new(&cam, &positions, &faces, size, size, opts)?;
+        let m = diff::normal_map(&f, &normals, &faces, &topo)?;
+        Ok((f, m))
+    };
+    let forward_ms = super::bench::median_ms(a.runs, || forward().map(|_| ()))?;
+    let (frame, map) = forward()?;
+    let covered = frame.raster.tri.iter().filter(|&&t| t != 0).count();
+    // Upstream gradient of an L2 loss against mid-grey.
+    let grad: Vec<f32> = map.image.iter().map(|v| 2.0 * (v - 0.5)).collect();
+    let backward_ms = super::bench::median_ms(a.runs, || {
+        let g = diff::normal_map_backward(&frame, &normals, &faces, &map, &grad)?;
+        if g.positions.iter().any(|v| !v.is_finite()) {
+            bail!("non-finite gradient");
+        }
+        Ok(())
+    })?;
+    let r3 = |x: f64| (x * 1e3).round() / 1e3;
+    println!(
+        "{}",
+        json!({
+            "triangles": faces.len(),
+            "size": size,
+            "forward_ms": r3(forward_ms),
+            "backward_ms": r3(backward_ms),
+            "topology_ms": r3(topology_ms),
+            "covered_pixels": covered,
+            "head_triangles": head.faces.len(),
+            "cull_back": !a.no_cull,
+        })
+    );
+    Ok(())
+}
