@@ -6,7 +6,8 @@ The same construction as crates/geom/src/prism.rs (DESIGN.md, "Facts from the au
 implementation"): d_j = p_{j+1} - p_j (last copies previous), n = normalize((p - c) x d),
 rotate n about d/|d| by theta_e = 2 pi e / K + pi/2 + pi/K (Rodrigues), vertex = p + w rot(n);
 root and tip cap vertices; area-weighted vertex normals over the same faces. Forward returns
-vertices and normals; backward is jax.vjp of the vertices with respect to (points, radius).
+vertices and normals (also timed without normals); backward is jax.vjp of the vertices
+with respect to (points, radius).
 
 The strands are a seeded hair-like groom built the same way as `strandhead bench prism`'s
 (the same recipe, not the same random numbers; the timing does not depend on the exact
@@ -105,11 +106,15 @@ def make_kernel(points, sides):
         return v, normals(ring, pts)
 
     @jax.jit
+    def forward_vertices(pts, w, center):
+        return vertices(pts, w, center)[0]
+
+    @jax.jit
     def backward(pts, w, center, g):
         _, vjp = jax.vjp(lambda p, r: vertices(p, r, center)[0], pts, w)
         return vjp(g)
 
-    return forward, backward
+    return forward, forward_vertices, backward
 
 
 def median_ms(f, runs):
@@ -135,17 +140,19 @@ def main():
     pts = jnp.asarray(synthetic_groom(a.strands, a.points, a.seed))
     w = jnp.full((a.strands,), 0.001, jnp.float32)
     center = jnp.asarray([0.0, 1.7, 0.0], jnp.float32)
-    forward, backward = make_kernel(a.points, a.sides)
+    forward, forward_vertices, backward = make_kernel(a.points, a.sides)
     v, nrm = forward(pts, w, center)
     assert v.shape == (a.strands, a.points * a.sides + 2, 3)
     assert bool(jnp.all(jnp.isfinite(nrm)))
     g = jnp.asarray(np.random.default_rng(0).uniform(-1, 1, v.shape), jnp.float32)
     fwd = median_ms(lambda: forward(pts, w, center), a.runs)
+    fwd_v = median_ms(lambda: forward_vertices(pts, w, center), a.runs)
     bwd = median_ms(lambda: backward(pts, w, center, g), a.runs)
     print(json.dumps({
         "impl": "jax-" + jax.__version__ + "-cpu",
         "strands": a.strands, "points": a.points, "sides": a.sides,
         "forward_ms": round(fwd, 3), "backward_ms": round(bwd, 3),
+        "forward_vertices_only_ms": round(fwd_v, 3),
         "devices": str(jax.devices()),
     }))
 

@@ -76,9 +76,10 @@ pub fn quad_strip_into(
     let pts = as_v3(points);
     let (pos, nrm) = (as_v3_mut(&mut out.positions), as_v3_mut(&mut out.normals));
     let vps = 2 * p;
-    pos.par_chunks_mut(vps).zip(nrm.par_chunks_mut(vps)).enumerate().with_min_len(STRANDS_PER_TASK).for_each(
-        |(s, (v, n))| {
-            strand_vertices(&pts[s * p..(s + 1) * p], view, radius.of(s), v);
+    pos.par_chunks_mut(vps).zip(nrm.par_chunks_mut(vps)).enumerate().with_min_len(STRANDS_PER_TASK).for_each_init(
+        || Frames::new(p),
+        |frames, (s, (v, n))| {
+            strand_vertices(&pts[s * p..(s + 1) * p], view, radius.of(s), frames, v);
             strand_normals(v, &local_faces, n);
         },
     );
@@ -99,9 +100,10 @@ pub fn quad_strip_vertices_generic<T: Real>(
     if out.len() != strands * 2 * p {
         return Err(StrandMeshError::Length { what: "vertex buffer", expected: strands * 2 * p, found: out.len() });
     }
-    out.par_chunks_mut(2 * p).enumerate().with_min_len(STRANDS_PER_TASK).for_each(|(s, v)| {
-        strand_vertices(&points[s * p..(s + 1) * p], view_dir, radius.of(s), v);
-    });
+    out.par_chunks_mut(2 * p).enumerate().with_min_len(STRANDS_PER_TASK).for_each_init(
+        || Frames::new(p),
+        |frames, (s, v)| strand_vertices(&points[s * p..(s + 1) * p], view_dir, radius.of(s), frames, v),
+    );
     Ok(())
 }
 
@@ -152,24 +154,24 @@ pub fn quad_strip_backward_generic<T: Real>(
             return Err(StrandMeshError::Length { what, expected, found });
         }
     }
-    grad_points.par_chunks_mut(p).zip(grad_radius.par_iter_mut()).enumerate().with_min_len(STRANDS_PER_TASK).for_each(
-        |(s, (gp, gw))| {
-            *gw = strand_backward(
-                &points[s * p..(s + 1) * p],
-                view_dir,
-                radius.of(s),
-                &grad_vertices[s * 2 * p..(s + 1) * 2 * p],
-                gp,
-            );
-        },
-    );
+    grad_points
+        .par_chunks_mut(p)
+        .zip(grad_radius.par_iter_mut())
+        .enumerate()
+        .with_min_len(STRANDS_PER_TASK)
+        .for_each_init(
+            || Frames::new(p),
+            |frames, (s, (gp, gw))| {
+                let (pts, g) = (&points[s * p..(s + 1) * p], &grad_vertices[s * 2 * p..(s + 1) * 2 * p]);
+                *gw = strand_backward(pts, view_dir, radius.of(s), g, frames, gp);
+            },
+        );
     Ok(())
 }
 
 #[inline(always)]
-fn strand_vertices<T: Real>(pts: &[V3<T>], view: V3<T>, w: T, out: &mut [V3<T>]) {
+fn strand_vertices<T: Real>(pts: &[V3<T>], view: V3<T>, w: T, frames: &mut Frames<T>, out: &mut [V3<T>]) {
     // b = normalize(u × view) = normalize(r × u) with r = −view.
-    let mut frames = Frames::new(pts.len());
     frames.compute(pts, Reference::Fixed(-view));
     for (j, pair) in out.chunks_exact_mut(2).enumerate() {
         let n = frames.get(j).n;
@@ -179,10 +181,16 @@ fn strand_vertices<T: Real>(pts: &[V3<T>], view: V3<T>, w: T, out: &mut [V3<T>])
 }
 
 #[inline(always)]
-fn strand_backward<T: Real>(pts: &[V3<T>], view: V3<T>, w: T, g: &[V3<T>], gp: &mut [V3<T>]) -> T {
+fn strand_backward<T: Real>(
+    pts: &[V3<T>],
+    view: V3<T>,
+    w: T,
+    g: &[V3<T>],
+    frames: &mut Frames<T>,
+    gp: &mut [V3<T>],
+) -> T {
     let p = pts.len();
     gp.fill(V3::zero());
-    let mut frames = Frames::new(p);
     frames.compute(pts, Reference::Fixed(-view));
     let mut gw = T::ZERO;
     for j in 0..p {

@@ -21,6 +21,8 @@ pub enum BenchCommand {
     /// Memory copy bandwidth (read + written bytes per second, all cores): the
     /// denominator of the kernels' memory-bandwidth floor.
     Copy(CopyArgs),
+    /// Rasteriser: normal pass forward and backward of a head plus K = 4 prism strands.
+    Render(super::render::BenchArgs),
 }
 
 #[derive(clap::Args)]
@@ -52,6 +54,7 @@ pub fn run(c: BenchCommand) -> anyhow::Result<()> {
     match c {
         BenchCommand::Prism(a) => run_prism(a),
         BenchCommand::Copy(a) => run_copy(a),
+        BenchCommand::Render(a) => super::render::run_bench(a),
     }
 }
 
@@ -101,13 +104,15 @@ fn run_prism(a: PrismArgs) -> anyhow::Result<()> {
     if !grad_p.iter().all(|g| g.is_finite()) {
         bail!("backward produced non-finite gradients");
     }
-    print_json(&json!({
-        "strands": a.strands,
-        "points": a.points,
-        "sides": a.sides,
-        "forward_ms": round3(forward_ms),
-        "backward_ms": round3(backward_ms),
-    }));
+    // Written by hand to keep the documented key order (serde_json sorts keys).
+    println!(
+        "{{\"strands\":{},\"points\":{},\"sides\":{},\"forward_ms\":{},\"backward_ms\":{}}}",
+        a.strands,
+        a.points,
+        a.sides,
+        round3(forward_ms),
+        round3(backward_ms)
+    );
     Ok(())
 }
 
