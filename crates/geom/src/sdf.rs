@@ -113,6 +113,16 @@ impl MeshSdf {
         self.closest(p).signed_distance
     }
 
+    /// Signed distance when the surface is within `max_dist` of `p`, else `None`. Much
+    /// faster than [`distance`](Self::distance) far from the surface: the BVH walk skips
+    /// everything farther than `max_dist`.
+    pub fn distance_within(&self, p: Vec3, max_dist: f32) -> Option<f32> {
+        let q = Point::new(p.x, p.y, p.z);
+        let (proj, _) = self.shape.project_local_point_and_get_location_with_max_dist(&q, false, max_dist)?;
+        let d = (p - Vec3::new(proj.point.x, proj.point.y, proj.point.z)).length();
+        Some(if proj.is_inside { -d } else { d })
+    }
+
     /// The closest point on the mesh, its triangle, barycentrics and the signed distance.
     pub fn closest(&self, p: Vec3) -> Closest {
         let q = Point::new(p.x, p.y, p.z);
@@ -198,8 +208,6 @@ impl SdfGrid {
         let cval = |i: usize, j: usize, k: usize| coarse[i + cdims[0] * (j + cdims[1] * k)];
 
         // 2. Fine nodes, one z-slab of coarse cells per task so writes never overlap.
-        let coarse_diag = cell * s as f32 * 3f32.sqrt();
-        let threshold = exact_band + coarse_diag;
         let slab = nx * ny * s;
         let mut values = vec![0f32; nx * ny * nz];
         values.par_chunks_mut(slab).enumerate().for_each(|(ck, chunk)| {
@@ -225,8 +233,27 @@ impl SdfGrid {
                             cval(ci, cj + 1, ckc + 1),
                             cval(ci + 1, cj + 1, ckc + 1),
                         ];
-                        let near = c.iter().any(|v| v.abs() < threshold);
-                        let v = if near { sdf.distance(node(i, j, k)) } else { trilinear(&c, tx, ty, tz) };
+                        // 1-Lipschitz lower bound on |d| at this node from the corners;
+                        // only nodes that may lie within the band get an exact query.
+                        let mut lower = 0f32;
+                        for (ci_, cv) in c.iter().enumerate() {
+                            let off = Vec3::new(
+                                (if ci_ & 1 == 1 { 1.0 - tx } else { tx }) * s as f32,
+                                (if ci_ & 2 == 2 { 1.0 - ty } else { ty }) * s as f32,
+                                (if ci_ & 4 == 4 { 1.0 - tz } else { tz }) * s as f32,
+                            );
+                            lower = lower.max(cv.abs() - off.length() * cell);
+                        }
+                        let near = lower < exact_band;
+                        let coarse_v = trilinear(&c, tx, ty, tz);
+                        let v = if near {
+                            // Beyond the band the coarse value is kept, never closer
+                            // than the band (its sign cannot be wrong that far out).
+                            sdf.distance_within(node(i, j, k), exact_band)
+                                .unwrap_or_else(|| coarse_v.signum() * coarse_v.abs().max(exact_band))
+                        } else {
+                            coarse_v
+                        };
                         chunk[i + nx * (j + ny * kk)] = v;
                     }
                 }

@@ -875,7 +875,8 @@ pub fn parse(toks: &mut Tokens, decisions: &mut Vec<Decision>) -> HeadSpec {
     }
 
     // Rule 6: person nouns and age words.
-    let nouns: Vec<(&str, (Option<f32>, Option<f32>))> = PERSON_NOUNS.iter().map(|(p, g, a)| (*p, (*g, *a))).collect();
+    type GenderAge = (Option<f32>, Option<f32>);
+    let nouns: Vec<(&str, GenderAge)> = PERSON_NOUNS.iter().map(|(p, g, a)| (*p, (*g, *a))).collect();
     for (r, _, (g, a)) in take_all(toks, &nouns) {
         let w = words_of(toks, &r);
         if let Some(g) = g {
