@@ -8,6 +8,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let out = args.get(1).cloned().unwrap_or_else(|| "styles.png".into());
     let guides: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(3000);
+    // View size: small enough that the committed sheet stays well under 1.5 MB.
+    let view_w: u32 = std::env::var("VIEW_W").ok().and_then(|s| s.parse().ok()).unwrap_or(150);
+    let view_h = view_w * 6 / 5;
     let dense: usize = std::env::var("DENSE").ok().and_then(|s| s.parse().ok()).unwrap_or(15000);
     let styles: Vec<Style> = if args.len() > 3 {
         args[3..].iter().filter_map(|s| Style::from_name(s)).collect()
@@ -54,8 +57,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             hair_srgb: spec.color.srgb,
             surface: &head,
         };
-        cells.push((style.name().to_string(), render_views(&scene, 200, 240)));
+        cells.push((style.name().to_string(), render_views(&scene, view_w, view_h)));
     }
-    contact_sheet(&cells, 3).save(&out)?;
+    let sheet = contact_sheet(&cells, 3);
+    let file = std::io::BufWriter::new(std::fs::File::create(&out)?);
+    let enc = image::codecs::png::PngEncoder::new_with_quality(
+        file,
+        image::codecs::png::CompressionType::Best,
+        image::codecs::png::FilterType::Adaptive,
+    );
+    sheet.write_with_encoder(enc)?;
     Ok(())
 }

@@ -300,7 +300,10 @@ pub(crate) fn push_out(head: &dyn HeadSurface, pts: &mut [Vec3], normal: Vec3, a
     for j in 1..n {
         arc[j] = arc[j - 1] + pts[j].distance(pts[j - 1]);
     }
-    for pass in 0..3 {
+    // Short hair has its points a fraction of a millimetre apart, where a push of the same
+    // size is a kink: give it more push/smooth rounds.
+    let passes = if arc[n - 1] < 0.03 { 7 } else { 3 };
+    for pass in 0..passes {
         for j in 1..n {
             let ramp = smoothstep(0.0, 0.004, arc[j]);
             let want = v0 * (1.0 - ramp) + HEAD_CLEARANCE * ramp;
@@ -321,7 +324,7 @@ pub(crate) fn push_out(head: &dyn HeadSurface, pts: &mut [Vec3], normal: Vec3, a
             }
             pts[j] = p;
         }
-        if pass < 2 && n > 2 {
+        if pass + 1 < passes && n > 2 {
             let prev = pts.to_vec();
             for j in 1..n - 1 {
                 pts[j] = prev[j] * 0.5 + (prev[j - 1] + prev[j + 1]) * 0.25;

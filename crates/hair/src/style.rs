@@ -119,8 +119,8 @@ impl StyleParams {
         match spec.style {
             Style::Bald => {}
             Style::BuzzCut => {
-                p.lift = 0.3;
-                p.bend = 0.01;
+                p.lift = 0.22;
+                p.bend = 0.015;
                 p.side_length = 0.8;
                 p.gravity = 0.0;
                 p.layer_rate = 0.0;
