@@ -27,6 +27,11 @@ enum Command {
     /// Micro-benchmarks; each prints one JSON line.
     #[command(subcommand)]
     Bench(cmd::bench::BenchCommand),
+    /// Prompt (or --spec JSON) → bald head: head.obj, scalp.obj, head.json.
+    Head(cmd::head::Args),
+    /// Fetch the MakeHuman head assets into the cache, or print where they are.
+    #[command(subcommand)]
+    Assets(cmd::assets::AssetsCommand),
 }
 
 fn main() {
@@ -37,6 +42,8 @@ fn main() {
         Command::Hair(a) => cmd::hair::run(a),
         Command::Styles(a) => cmd::styles::run(a),
         Command::Bench(a) => cmd::bench::run(a),
+        Command::Head(a) => cmd::head::run(a),
+        Command::Assets(a) => cmd::assets::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -205,9 +205,28 @@ pub fn skin_color(spec: &HeadSpec) -> [f32; 3] {
     out
 }
 
+/// Knobs of [`Head::build_with`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BuildOptions {
+    /// Nodes along the longest axis of the head and face-volume SDF grids.
+    pub sdf_resolution: usize,
+}
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        BuildOptions { sdf_resolution: SDF_RESOLUTION }
+    }
+}
+
 impl Head {
     /// Builds the head for `spec` from the MakeHuman assets. Same spec ⇒ identical mesh.
     pub fn build(spec: &HeadSpec, assets: &Assets) -> Result<Head, HeadError> {
+        Head::build_with(spec, assets, &BuildOptions::default())
+    }
+
+    /// [`build`](Self::build) with explicit options (coarser SDF grids build faster,
+    /// for previews and tests that do not need mm accuracy).
+    pub fn build_with(spec: &HeadSpec, assets: &Assets, opts: &BuildOptions) -> Result<Head, HeadError> {
         let timing = std::env::var_os("STRANDHEAD_TIMING").is_some();
         let t0 = std::time::Instant::now();
         let lap = |what: &str| {
@@ -336,13 +355,13 @@ impl Head {
             &exact_sdf,
             lo - Vec3::splat(SDF_MARGIN),
             hi + Vec3::splat(SDF_MARGIN),
-            SDF_RESOLUTION,
+            opts.sdf_resolution,
             strandhead_geom::sdf::DEFAULT_EXACT_BAND,
         )
         .map_err(|e| HeadError::Mesh(e.to_string()))?;
         lap("head sdf grid");
-        let face_sdf =
-            SdfGrid::try_from_mesh(&face_volume, SDF_RESOLUTION, 0.03).map_err(|e| HeadError::Mesh(e.to_string()))?;
+        let face_sdf = SdfGrid::try_from_mesh(&face_volume, opts.sdf_resolution, 0.03)
+            .map_err(|e| HeadError::Mesh(e.to_string()))?;
 
         lap("face sdf grid");
         Ok(Head {

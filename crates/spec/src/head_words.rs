@@ -914,6 +914,21 @@ pub fn parse(toks: &mut Tokens, decisions: &mut Vec<Decision>) -> HeadSpec {
         if let Some(v) = wt {
             spec.weight = v;
             decide(decisions, &w, "head.weight", format!("{v}"), "build word (MakeHuman weight macro)");
+            // MakeHuman's weight macro barely reaches the face (a few mm); a fuller or
+            // leaner face comes from the head-fat detail target, scaled the same way.
+            let fat = (1.2 * (v - 0.5)).clamp(-1.0, 1.0);
+            if fat.abs() > 0.05 {
+                let e = mods.entry("head/head-fat-decr-incr".to_string()).or_default();
+                *e = (*e + fat).clamp(-1.0, 1.0);
+                let rule = "build word also sets the face's fullness (the weight macro hardly moves the face)";
+                decide(
+                    decisions,
+                    &w,
+                    "head.targets.head/head-fat-decr-incr",
+                    format!("{fat:+.2} (total {:+.2})", *e),
+                    rule,
+                );
+            }
         }
         if let Some(v) = mu {
             spec.muscle = v;

@@ -1,0 +1,155 @@
+//! `strandhead head "<prompt>" -o OUT_DIR`: the parametric bald head alone, written
+//! atomically as one folder: head.obj (metres, skin vertex colours, groups scalp / face /
+//! ears / skin / neck_cap / eye_left / eye_right), scalp.obj and head.json (attributes,
+//! decisions, target weights, scalp area, bounds, eye positions, landmarks).
+
+use anyhow::{bail, Context, Result};
+use std::path::{Path, PathBuf};
+use strandhead_geom::TriMesh;
+use strandhead_head::{Assets, Head, Region};
+use strandhead_io::{ColorSpace, FaceGroups, MeshExtras, VertexColors};
+use strandhead_spec::head_words::HeadSpec;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The prompt, e.g. "An elderly African grandmother with wrinkles". Omit with --spec.
+    pub prompt: Option<String>,
+    /// Output folder (created; an existing one is replaced only after the new one is complete).
+    #[arg(short = 'o', long = "out")]
+    pub out: PathBuf,
+    /// Head attributes as JSON (the `HeadSpec` fields; missing ones take their defaults)
+    /// instead of a prompt.
+    #[arg(long)]
+    pub spec: Option<PathBuf>,
+    /// Folder with the unpacked head assets (default: $STRANDHEAD_ASSETS, the cache, or fetch).
+    #[arg(long)]
+    pub assets: Option<PathBuf>,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let (prompt, spec, decisions, ignored) = match (&a.prompt, &a.spec) {
+        (Some(_), Some(_)) => bail!("give either a prompt or --spec FILE, not both"),
+        (None, None) => bail!("give a prompt (e.g. strandhead head \"a woman\" -o out) or --spec FILE"),
+        (Some(p), None) => {
+            let s = strandhead_spec::parse_prompt(p).context("reading the prompt")?;
+            (p.clone(), s.head, s.decisions, s.ignored)
+        }
+        (None, Some(f)) => {
+            let bytes = std::fs::read(f).with_context(|| format!("--spec {}", f.display()))?;
+            let spec: HeadSpec =
+                serde_json::from_slice(&bytes).with_context(|| format!("--spec {}: not a head spec", f.display()))?;
+            (String::new(), spec, Vec::new(), Vec::new())
+        }
+    };
+    let assets = Assets::locate_or_fetch(a.assets.as_deref()).context("locating the head assets")?;
+    let head = Head::build(&spec, &assets).context("building the head")?;
+    let out = a.out.clone();
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).with_context(|| format!("creating {}", parent.display()))?;
+    let name = out.file_name().with_context(|| format!("-o {}: not a folder name", out.display()))?;
+    let tmp = parent.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).with_context(|| format!("removing stale {}", tmp.display()))?;
+    }
+    std::fs::create_dir(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+    if let Err(e) = write_all(&tmp, &prompt, &head, &decisions, &ignored) {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+    if out.exists() {
+        let old = parent.join(format!(".{}.old-{}", name.to_string_lossy(), std::process::id()));
+        std::fs::rename(&out, &old).with_context(|| format!("moving the old {} aside", out.display()))?;
+        std::fs::rename(&tmp, &out).with_context(|| format!("renaming into {}", out.display()))?;
+        let _ = std::fs::remove_dir_all(&old);
+    } else {
+        std::fs::rename(&tmp, &out).with_context(|| format!("renaming into {}", out.display()))?;
+    }
+    eprintln!(
+        "strandhead: head ({} triangles, scalp {:.4} m², crown to chin {:.3} m) → {}",
+        head.mesh.faces.len(),
+        head.scalp.area,
+        head.landmarks.head_height(),
+        out.display()
+    );
+    Ok(())
+}
+
+const GROUPS: [&str; 7] = ["skin", "scalp", "face", "ears", "neck_cap", "eye_left", "eye_right"];
+
+fn write_all(
+    dir: &Path,
+    prompt: &str,
+    head: &Head,
+    decisions: &[strandhead_spec::Decision],
+    ignored: &[String],
+) -> Result<()> {
+    // Head + eyes in one OBJ, one group per region.
+    let mut mesh = head.mesh.clone();
+    let mut normals = head.normals.clone();
+    let mut groups: Vec<u32> = (0..head.mesh.faces.len())
+        .map(|f| {
+            let r = head.mesh.faces[f].map(|v| head.regions[v as usize]);
+            if f >= head.neck_cap_start {
+                4
+            } else if r.iter().all(|&x| x == Region::Scalp) {
+                1
+            } else if r.iter().all(|&x| x == Region::Face) {
+                2
+            } else if r.contains(&Region::Ear) {
+                3
+            } else {
+                0
+            }
+        })
+        .collect();
+    let mut colors = vec![head.skin_srgb; head.mesh.positions.len()];
+    for (k, eye) in head.eyes.iter().enumerate() {
+        mesh.append(eye);
+        normals.extend(eye.vertex_normals());
+        colors.extend(std::iter::repeat_n([0.95, 0.95, 0.93], eye.positions.len()));
+        groups.extend(std::iter::repeat_n(5 + k as u32, eye.faces.len()));
+    }
+    let names: Vec<String> = GROUPS.iter().map(|s| s.to_string()).collect();
+    let extras = MeshExtras {
+        normals: Some(&normals),
+        colors: Some(VertexColors { rgb: &colors, space: ColorSpace::Srgb }),
+        attributes: Vec::new(),
+        face_groups: Some(FaceGroups { names: &names, face_group: &groups }),
+    };
+    strandhead_io::write_mesh(dir.join("head.obj"), &mesh, &extras).context("writing head.obj")?;
+    let scalp: &TriMesh = &head.scalp.mesh;
+    let scalp_names = vec!["scalp".to_string()];
+    let scalp_groups = vec![0u32; scalp.faces.len()];
+    let scalp_extras = MeshExtras {
+        normals: Some(&head.scalp.normals),
+        colors: None,
+        attributes: Vec::new(),
+        face_groups: Some(FaceGroups { names: &scalp_names, face_group: &scalp_groups }),
+    };
+    strandhead_io::write_mesh(dir.join("scalp.obj"), scalp, &scalp_extras).context("writing scalp.obj")?;
+    let (lo, hi) = head.bounds();
+    let json = serde_json::json!({
+        "prompt": prompt,
+        "attributes": head.spec,
+        "decisions": decisions,
+        "ignored": ignored,
+        "target_weights": head.target_weights.iter().map(|(n, w)| serde_json::json!({"target": n, "weight": w})).collect::<Vec<_>>(),
+        "skin_srgb": head.skin_srgb,
+        "scalp_area_m2": head.scalp.area,
+        "bbox": {"min": lo, "max": hi},
+        "center": head.center(),
+        "crown_to_chin_m": head.landmarks.head_height(),
+        "eye_left": head.landmarks.eye_left,
+        "eye_right": head.landmarks.eye_right,
+        "landmarks": head.landmarks,
+        "scalp_uv_chart": "disc of radius 0.5 about (0.5, 0.5); +u from the right ear to the left ear, +v from the nape to the forehead",
+        "triangles": head.mesh.faces.len(),
+        "scalp_triangles": head.scalp.mesh.faces.len(),
+    });
+    let text = serde_json::to_string_pretty(&json)? + "\n";
+    strandhead_io::write_atomic(&dir.join("head.json"), text.as_bytes()).context("writing head.json")?;
+    Ok(())
+}
