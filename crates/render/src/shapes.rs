@@ -91,8 +91,13 @@ pub fn groom_on_ellipsoid(center: Vec3, radii: Vec3, strands: usize, points: usi
         pts.push(p);
         for j in 1..points {
             let t = j as f32 / (points - 1) as f32;
-            dir = (dir + Vec3::new(0.0, -0.09, 0.0) + side * (wave_amp * (t * 18.0 + wave_phase).sin() * 0.12))
-                .normalize();
+            // Turn toward −y by ~25 rad per metre (independent of `points`), using the part of
+            // −y perpendicular to the strand so a strand pointing straight up turns too.
+            let pull = 25.0 * step;
+            let down = Vec3::NEG_Y + dir * dir.y;
+            let down = if down.length() > 1e-3 { down.normalize() } else { side };
+            let wave = side * (wave_amp * (t * 18.0 + wave_phase).sin() * 0.5 * pull);
+            dir = (dir + down * pull + wave).normalize();
             p += dir * step;
             // Keep the strand 3 mm off the head surface (a cheap collision response).
             let k = inside(p);
@@ -136,7 +141,7 @@ mod tests {
         for s in a.iter() {
             assert!((((s[0] - c) / r).length() - 1.0).abs() < 1e-4);
             assert!(s[1..].iter().all(|p| ((*p - c) / r).length() > 1.0));
-            assert!(s[29].y < s[0].y);
+            assert!(s[29].y < s[0].y, "root {:?} tip {:?}", s[0], s[29]);
         }
     }
 }
