@@ -223,8 +223,8 @@ pub fn shaded(scene: &Scene, camera: &Camera, size: usize, supersample: usize) -
                         let hv = (l.dir + v).normalize_or_zero();
                         let t1 = (tg + 0.10 * n).normalize();
                         let t2 = (tg - 0.15 * n).normalize();
-                        let r_lobe = 0.32 * kk(t1, hv, 140.0);
-                        let trt_lobe = 0.5 * kk(t2, hv, 28.0);
+                        let r_lobe = 0.16 * kk(t1, hv, 140.0);
+                        let trt_lobe = 0.3 * kk(t2, hv, 28.0);
                         let spec_mask = smoothstep(-0.2, 0.4, nl);
                         let spec = spec_mask * (Vec3::splat(r_lobe) + trt_lobe * (alb * 2.0).min(Vec3::ONE));
                         c += l.color * lit * (alb * diffuse + spec);

@@ -244,7 +244,10 @@ fn write_docs(prism: &[(f64, f64)], quad: &[(f64, f64)]) {
 
 /// Image loss relative to its initial value per iteration (0 to 1 on the y axis, grid
 /// every 0.2), both curves on one plot: red = prisms, blue = quad strips.
-fn plot(series: &[(&[(f64, f64)], [u8; 3])], path: &std::path::Path) {
+/// A curve of (loss, point error) per iteration and its colour.
+type Series<'a> = (&'a [(f64, f64)], [u8; 3]);
+
+fn plot(series: &[Series], path: &std::path::Path) {
     let (w, h, m) = (640u32, 400u32, 40u32);
     let mut img = image::RgbImage::from_pixel(w, h, image::Rgb([255, 255, 255]));
     let ymax = 1.0;
