@@ -122,7 +122,7 @@ fn transpose_f32(src: &[f32], rows: usize, p: usize, dst: &mut [f32], back: bool
     let (src, dst) = (&src[..n], &mut dst[..n]);
     let mut j0 = 0;
     #[cfg(target_arch = "x86_64")]
-    if rows % 4 == 0 {
+    if rows.is_multiple_of(4) {
         use std::arch::x86_64::*;
         // In row-major terms (`a[r·p + j]`) vs point-major (`b[j·rows + r]`).
         let (sp, dp) = (src.as_ptr(), dst.as_mut_ptr());
