@@ -24,6 +24,12 @@ enum Command {
     Hair(cmd::hair::Args),
     /// List the hairstyle library with each generator's parameters.
     Styles(cmd::styles::Args),
+    /// Render previews (PNG, grid of views, or turntable GIF) of an output folder.
+    Render(cmd::render::Args),
+    /// Train the strand codec (synthetic corpus + USC-HairSalon .data folders) → safetensors + report.
+    TrainCodec(cmd::train_codec::Args),
+    /// Fit a neural scalp texture to a groom on a head folder → nst.safetensors, hair_guides.data, fit_error.json.
+    Fit(cmd::fit::Args),
     /// Micro-benchmarks; each prints one JSON line.
     #[command(subcommand)]
     Bench(cmd::bench::BenchCommand),
@@ -41,6 +47,9 @@ fn main() {
         Command::Convert(a) => cmd::convert::run(a),
         Command::Hair(a) => cmd::hair::run(a),
         Command::Styles(a) => cmd::styles::run(a),
+        Command::Render(a) => cmd::render::run(a),
+        Command::TrainCodec(a) => cmd::train_codec::run(a),
+        Command::Fit(a) => cmd::fit::run(a),
         Command::Bench(a) => cmd::bench::run(a),
         Command::Head(a) => cmd::head::run(a),
         Command::Assets(a) => cmd::assets::run(a),

@@ -22,8 +22,8 @@
 pub mod mesh;
 pub mod prism;
 pub mod prism_bench;
-pub mod prism_math;
 mod prism_kernel;
+pub mod prism_math;
 mod prism_mesh;
 pub mod quad_strip;
 pub mod sdf;

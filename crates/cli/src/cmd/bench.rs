@@ -21,6 +21,8 @@ pub enum BenchCommand {
     /// Memory copy bandwidth (read + written bytes per second, all cores): the
     /// denominator of the kernels' memory-bandwidth floor.
     Copy(CopyArgs),
+    /// Rasteriser: normal pass forward and backward of a head plus K = 4 prism strands.
+    Render(super::render::BenchArgs),
 }
 
 #[derive(clap::Args)]
@@ -52,6 +54,7 @@ pub fn run(c: BenchCommand) -> anyhow::Result<()> {
     match c {
         BenchCommand::Prism(a) => run_prism(a),
         BenchCommand::Copy(a) => run_copy(a),
+        BenchCommand::Render(a) => super::render::run_bench(a),
     }
 }
 

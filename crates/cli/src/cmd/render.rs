@@ -351,18 +351,17 @@ pub fn run_bench(a: BenchArgs) -> anyhow::Result<()> {
         Ok(())
     })?;
     let r3 = |x: f64| (x * 1e3).round() / 1e3;
+    // Written by hand to keep the documented key order (serde_json sorts keys).
     println!(
-        "{}",
-        json!({
-            "triangles": faces.len(),
-            "size": size,
-            "forward_ms": r3(forward_ms),
-            "backward_ms": r3(backward_ms),
-            "topology_ms": r3(topology_ms),
-            "covered_pixels": covered,
-            "head_triangles": head.faces.len(),
-            "cull_back": !a.no_cull,
-        })
+        "{{\"triangles\":{},\"size\":{},\"forward_ms\":{},\"backward_ms\":{},\"topology_ms\":{},\"covered_pixels\":{},\"head_triangles\":{},\"cull_back\":{}}}",
+        faces.len(),
+        size,
+        r3(forward_ms),
+        r3(backward_ms),
+        r3(topology_ms),
+        covered,
+        head.faces.len(),
+        !a.no_cull
     );
     Ok(())
 }
