@@ -3,6 +3,7 @@
 //! No geometry, parsing or rendering logic lives here.
 
 mod cmd;
+mod outdir;
 
 use clap::{Parser, Subcommand};
 

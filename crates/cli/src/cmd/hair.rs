@@ -1,5 +1,5 @@
 //! `strandhead hair "<prompt>" -o OUT_DIR`: prompt → head + procedural hair, written
-//! atomically as one folder (head.obj, spec.json, hair_guides.data, hair.data, hair.usda,
+//! atomically as one folder (head.obj, scalp.obj, head.json, spec.json, hair_guides.data, hair.data, hair.usda,
 //! metrics.json, preview.png).
 
 use anyhow::{bail, Context, Result};
@@ -7,7 +7,7 @@ use rand::{Rng, SeedableRng};
 use std::path::{Path, PathBuf};
 use strandhead_hair::preview::{render_views, Scene};
 use strandhead_hair::{densify, grow_guides, metrics, GrowOptions};
-use strandhead_io::{ColorSpace, Groom, MeshExtras, StrandColors, UsdOptions, VertexColors};
+use strandhead_io::{ColorSpace, Groom, StrandColors, UsdOptions};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -56,30 +56,15 @@ pub fn run(a: Args) -> Result<()> {
     let uv: Vec<_> = guides.roots.iter().map(|r| r.uv).collect();
     let m = metrics::measure(&head, &guides.strands, &uv, &spec.hair);
 
-    let out = a.out.clone();
-    let parent = match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).with_context(|| format!("creating {}", parent.display()))?;
-    let name = out.file_name().with_context(|| format!("-o {}: not a folder name", out.display()))?;
-    let tmp = parent.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
-    if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).with_context(|| format!("removing stale {}", tmp.display()))?;
-    }
-    std::fs::create_dir(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-    let written = write_all(&tmp, &spec, &head, &guides, dense.as_ref(), &m, a.seed);
-    if let Err(e) = written {
-        let _ = std::fs::remove_dir_all(&tmp);
-        return Err(e);
-    }
-    replace_dir(&tmp, &out)?;
+    let staging = crate::outdir::Staging::new(&a.out)?;
+    write_all(staging.path(), &spec, &head, &guides, dense.as_ref(), &m, a.seed)?;
+    staging.commit()?;
     eprintln!(
         "strandhead: {} ({} guides, {} dense) → {}; checks {}",
         spec.hair.style.name(),
         guides.strands.num_strands(),
         dense.as_ref().map_or(0, |d| d.strands.num_strands()),
-        out.display(),
+        a.out.display(),
         if m.checks.all() { "all pass".to_string() } else { format!("FAILED: {}", m.checks.failed().join(", ")) }
     );
     Ok(())
@@ -107,14 +92,7 @@ fn write_all(
     m: &metrics::HairMetrics,
     seed: u64,
 ) -> Result<()> {
-    let skin = vec![head.skin_srgb; head.mesh.positions.len()];
-    let extras = MeshExtras {
-        normals: Some(&head.normals),
-        colors: Some(VertexColors { rgb: &skin, space: ColorSpace::Srgb }),
-        ..Default::default()
-    };
-    let p = dir.join("head.obj");
-    strandhead_io::write_mesh(&p, &head.mesh, &extras).with_context(|| format!("writing {}", p.display()))?;
+    super::head::write_head_files(dir, &spec.prompt, head, &spec.decisions, &spec.ignored)?;
     let p = dir.join("spec.json");
     let json = serde_json::to_string_pretty(spec)?;
     strandhead_io::write_atomic(&p, json.as_bytes()).with_context(|| format!("writing {}", p.display()))?;
@@ -145,27 +123,5 @@ fn write_all(
     let mut png = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).context("encoding preview.png")?;
     strandhead_io::write_atomic(&p, &png).with_context(|| format!("writing {}", p.display()))?;
-    Ok(())
-}
-
-/// Puts the finished folder `tmp` at `out`, replacing an existing folder only once the new
-/// one is complete.
-fn replace_dir(tmp: &Path, out: &Path) -> Result<()> {
-    if out.exists() {
-        if !out.is_dir() {
-            let _ = std::fs::remove_dir_all(tmp);
-            bail!("-o {}: exists and is not a folder", out.display());
-        }
-        let old = out.with_file_name(format!(
-            ".{}.old-{}",
-            out.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default(),
-            std::process::id()
-        ));
-        std::fs::rename(out, &old).with_context(|| format!("moving the old {} aside", out.display()))?;
-        std::fs::rename(tmp, out).with_context(|| format!("renaming into {}", out.display()))?;
-        std::fs::remove_dir_all(&old).with_context(|| format!("removing the old {}", old.display()))?;
-    } else {
-        std::fs::rename(tmp, out).with_context(|| format!("renaming into {}", out.display()))?;
-    }
     Ok(())
 }

@@ -43,43 +43,24 @@ pub fn run(a: Args) -> Result<()> {
     };
     let assets = Assets::locate_or_fetch(a.assets.as_deref()).context("locating the head assets")?;
     let head = Head::build(&spec, &assets).context("building the head")?;
-    let out = a.out.clone();
-    let parent = match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).with_context(|| format!("creating {}", parent.display()))?;
-    let name = out.file_name().with_context(|| format!("-o {}: not a folder name", out.display()))?;
-    let tmp = parent.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
-    if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).with_context(|| format!("removing stale {}", tmp.display()))?;
-    }
-    std::fs::create_dir(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-    if let Err(e) = write_all(&tmp, &prompt, &head, &decisions, &ignored) {
-        let _ = std::fs::remove_dir_all(&tmp);
-        return Err(e);
-    }
-    if out.exists() {
-        let old = parent.join(format!(".{}.old-{}", name.to_string_lossy(), std::process::id()));
-        std::fs::rename(&out, &old).with_context(|| format!("moving the old {} aside", out.display()))?;
-        std::fs::rename(&tmp, &out).with_context(|| format!("renaming into {}", out.display()))?;
-        let _ = std::fs::remove_dir_all(&old);
-    } else {
-        std::fs::rename(&tmp, &out).with_context(|| format!("renaming into {}", out.display()))?;
-    }
+    let staging = crate::outdir::Staging::new(&a.out)?;
+    write_head_files(staging.path(), &prompt, &head, &decisions, &ignored)?;
+    staging.commit()?;
     eprintln!(
         "strandhead: head ({} triangles, scalp {:.4} m², crown to chin {:.3} m) → {}",
         head.mesh.faces.len(),
         head.scalp.area,
         head.landmarks.head_height(),
-        out.display()
+        a.out.display()
     );
     Ok(())
 }
 
 const GROUPS: [&str; 7] = ["skin", "scalp", "face", "ears", "neck_cap", "eye_left", "eye_right"];
 
-fn write_all(
+/// Writes head.obj (head + eyes, one group per region), scalp.obj and head.json into `dir`;
+/// `strandhead hair` writes its head through this too, so both folders hold the same head files.
+pub fn write_head_files(
     dir: &Path,
     prompt: &str,
     head: &Head,
