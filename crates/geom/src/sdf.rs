@@ -280,7 +280,9 @@ impl SdfGrid {
         for a in 0..3 {
             let n = self.dims[a];
             let c = g[a].clamp(0.0, (n - 1) as f32);
-            let i = (c.floor() as usize).min(n - 2);
+            // c >= 0 (or NaN, which casts to 0), so truncation is the floor; `floor` is a
+            // libm call without SSE4.1 and showed up at 5 % of dense-hair growth.
+            let i = (c as usize).min(n - 2);
             idx[a] = i;
             t[a] = c - i as f32;
         }

@@ -308,18 +308,26 @@ pub(crate) fn push_out(head: &dyn HeadSurface, pts: &mut [Vec3], normal: Vec3, a
             let ramp = smoothstep(0.0, 0.004, arc[j]);
             let want = v0 * (1.0 - ramp) + HEAD_CLEARANCE * ramp;
             let mut p = pts[j];
+            let mut clear = false;
             for _ in 0..6 {
                 let (v, g) = head.head_sdf(p);
                 if v >= want {
+                    clear = true;
                     break;
                 }
                 p += g.normalize_or(normal) * (want - v);
             }
             if avoid_face {
-                p = out_of_face(head, p, FACE_CLEARANCE, centre_x);
-                let (v, g) = head.head_sdf(p);
-                if v < want {
-                    p += g.normalize_or(normal) * (want - v);
+                let moved = out_of_face(head, p, FACE_CLEARANCE, centre_x);
+                // Re-query the head only when the face push moved the point or the loop above
+                // ran out of rounds; otherwise the answer is the one just computed (a quarter of
+                // the SDF queries of dense growth).
+                if moved != p || !clear {
+                    p = moved;
+                    let (v, g) = head.head_sdf(p);
+                    if v < want {
+                        p += g.normalize_or(normal) * (want - v);
+                    }
                 }
             }
             pts[j] = p;
