@@ -13,6 +13,14 @@
 //! colours (each computed from the input, not from other blends), so the result does not
 //! depend on the order pairs are visited in. Since s is a smooth function of the edge's
 //! projected end points, the output is differentiable in the vertex positions.
+//!
+//! Contract (nvdiffrast's `antialias`): input: per-pixel colours (any channel count, as
+//! interpolate produces them on the same raster), the raster, the clip positions, the
+//! faces and their [`Topology`]. Output: colours with silhouette pixels blended, and the
+//! blends ([`AaEvent`]) for the backward. Differentiable in the colours (linear) and in the
+//! clip positions of silhouette-edge end points ([`antialias_backward`]); triangle ids are
+//! constants, and a blend that appears or vanishes as a neighbour turns edge-on is a jump
+//! (no gradient). Triangles clipped at the near plane get no blends.
 
 use crate::raster::{check_len, Raster};
 use crate::RenderError;
@@ -143,6 +151,14 @@ fn pair_event(ctx: &Ctx, p: usize, q: usize) -> Option<AaEvent> {
     };
     let t = r.tri[front] as usize - 1;
     let f = ctx.faces[t];
+    // A triangle the rasteriser clipped at the near plane ends on screen where it meets the
+    // plane, not at a mesh edge, and its projected vertices may be behind the eye: no blend.
+    if f.iter().any(|&i| {
+        let c = ctx.clip[i as usize];
+        !(c.w > 0.0 && c.z >= -c.w)
+    }) {
+        return None;
+    }
     let (w, h) = (r.width as f32, r.height as f32);
     let s = f.map(|i| screen(ctx.clip[i as usize], w, h));
     let area = edge_fn(s[0], s[1], s[2]);

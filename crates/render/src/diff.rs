@@ -1,7 +1,34 @@
 //! Differentiable passes built from the three operations: the camera-space normal map
-//! ((n + 1)/2 on black) and the silhouette mask, each with a backward that returns
-//! dL/dpositions (world) and, for normals, dL/dnormals (world), for the caller to carry on
-//! through prismatization (or through [`crate::normals::vertex_normals_backward`]).
+//! ((n + 1)/2 on black), the depth pass (1/z min–max normalised inside the mask) and the
+//! silhouette mask, each with a backward that returns dL/dpositions (world) and, for
+//! normals, dL/dnormals (world), for the caller to carry on through prismatization (or
+//! through [`crate::normals::vertex_normals_backward`], see
+//! [`VertexGrad::through_vertex_normals`]).
+//!
+//! Contracts, in nvdiffrast's style:
+//!
+//! - [`Frame::new`] — input: world positions (V), faces, a camera, an image size. Output:
+//!   clip positions (`camera.project`) and the [`Raster`]. Differentiable: clip positions are
+//!   linear in world positions ([`Frame::clip_backward`]); the raster's barycentrics through
+//!   [`rasterize_backward`], its triangle ids are not (that is antialias's job).
+//! - [`normal_map`] — input: a frame, world vertex normals (V), faces, topology. Output: RGB
+//!   per pixel, (n̂ + 1)/2 of the interpolated normal rotated to camera space and normalised,
+//!   0 on the background, silhouettes antialiased. Differentiable in the normals (through
+//!   interpolate and the per-pixel normalisation) and in the positions (through the
+//!   barycentrics and through antialias at silhouette edges); [`normal_map_backward`] returns
+//!   both. When the normals are themselves area-weighted vertex normals of the positions (as
+//!   for `TriMesh::vertex_normals` and prism meshes), [`VertexGrad::through_vertex_normals`]
+//!   adds their share to the position gradient.
+//! - [`depth_pass`] — input: a frame, faces, topology. Output: 3 equal channels per pixel of
+//!   D = (d − d_min)/(d_max − d_min) with d = 1/z (z = interpolated clip w, the distance
+//!   along the view axis), min and max taken over the covered pixels (near = 1), 0 on the
+//!   background, silhouettes antialiased. Differentiable in the positions: through the
+//!   interpolated z (both its per-vertex values and the barycentrics), through antialias at
+//!   silhouettes, and through d_min and d_max as functions of the two pixels that attain them
+//!   (the min–max is piecewise smooth; its gradient switches pixel when the extreme does).
+//!   [`depth_pass_backward`].
+//! - [`mask`] — input: a frame, faces, topology. Output: antialiased coverage, one channel.
+//!   Differentiable in positions at silhouette edges only ([`mask_backward`]).
 
 use crate::antialias::{antialias, antialias_backward, AaEvent, Topology};
 use crate::camera::Camera;
@@ -103,6 +130,20 @@ pub struct VertexGrad {
     pub normals: Vec<Vec3>,
 }
 
+impl VertexGrad {
+    /// The total dL/dpositions when the normals were
+    /// [`vertex_normals(positions, faces)`](crate::normals::vertex_normals): the direct
+    /// position gradient plus the normal gradient carried through the area-weighted vertex
+    /// normals. This holds for `TriMesh::vertex_normals`, for a [`Scene`](crate::Scene) built
+    /// from meshes and strands (assets do not share vertices), and for prism meshes, whose
+    /// normals are area-weighted over each strand's own triangles (tested). Quad strips'
+    /// normals are not of this kind.
+    pub fn through_vertex_normals(&self, positions: &[Vec3], faces: &[[u32; 3]]) -> Vec<Vec3> {
+        let gn = crate::normals::vertex_normals_backward(positions, faces, &self.normals);
+        self.positions.iter().zip(gn).map(|(a, b)| *a + b).collect()
+    }
+}
+
 /// Backward of [`normal_map`] from dL/dimage (RGB per pixel).
 pub fn normal_map_backward(
     frame: &Frame,
@@ -140,6 +181,155 @@ pub fn normal_map_backward(
     }
     let normals = ig.attr.chunks_exact(3).map(Vec3::from_slice).collect();
     Ok(VertexGrad { positions: frame.clip_backward(&g_clip), normals })
+}
+
+/// A rendered depth pass and what its backward needs (see [`depth_pass`]).
+#[derive(Clone, Debug)]
+pub struct DepthMap {
+    /// Antialiased normalised disparity, 3 equal channels per pixel, black background.
+    pub image: Vec<f32>,
+    /// The disparity range over the covered pixels, `None` when nothing is covered.
+    pub range: Option<DepthRange>,
+    /// View depth z (interpolated clip w) per pixel, 0 on the background.
+    view_depth: Vec<f32>,
+    /// Normalised disparity before antialiasing, one channel.
+    normalized: Vec<f32>,
+    events: Vec<AaEvent>,
+}
+
+/// Where the depth pass's min–max normalisation comes from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DepthRange {
+    /// Pixel with the largest disparity (nearest point; D = 1 there) and its disparity 1/z.
+    pub near_pixel: usize,
+    pub near_disparity: f32,
+    /// Pixel with the smallest disparity (farthest point; D = 0 there) and its disparity.
+    pub far_pixel: usize,
+    pub far_disparity: f32,
+}
+
+impl DepthMap {
+    /// The antialias blends applied.
+    pub fn events(&self) -> &[AaEvent] {
+        &self.events
+    }
+
+    /// Normalised disparity per pixel before antialiasing (one channel).
+    pub fn normalized(&self) -> &[f32] {
+        &self.normalized
+    }
+}
+
+/// View depth per pixel, the disparity range, and the normalised disparity per pixel.
+pub(crate) type Disparity = (Vec<f32>, Option<DepthRange>, Vec<f32>);
+
+/// Per-pixel view depth (interpolated clip w), the disparity range and the normalised
+/// disparity (one channel, 0 on the background). Pixels whose depth is not positive count
+/// as background. Ties in the extremes resolve to the lowest pixel index.
+pub(crate) fn normalized_disparity(frame: &Frame, faces: &[[u32; 3]]) -> Result<Disparity, RenderError> {
+    let w: Vec<f32> = frame.clip.iter().map(|c| c.w).collect();
+    let z = interpolate(&w, 1, faces, &frame.raster)?;
+    let covered = |i: usize| frame.raster.tri[i] != 0 && z[i] > 0.0;
+    let mut range: Option<DepthRange> = None;
+    for (i, &zi) in z.iter().enumerate() {
+        if !covered(i) {
+            continue;
+        }
+        let d = 1.0 / zi;
+        match &mut range {
+            None => {
+                range = Some(DepthRange { near_pixel: i, near_disparity: d, far_pixel: i, far_disparity: d });
+            }
+            Some(r) => {
+                if d > r.near_disparity {
+                    (r.near_pixel, r.near_disparity) = (i, d);
+                }
+                if d < r.far_disparity {
+                    (r.far_pixel, r.far_disparity) = (i, d);
+                }
+            }
+        }
+    }
+    let normalized = match range {
+        None => vec![0.0; z.len()],
+        Some(r) => {
+            let span = r.near_disparity - r.far_disparity;
+            (0..z.len())
+                .map(|i| {
+                    if !covered(i) {
+                        0.0
+                    } else if span > 0.0 {
+                        (1.0 / z[i] - r.far_disparity) / span
+                    } else {
+                        1.0
+                    }
+                })
+                .collect()
+        }
+    };
+    Ok((z, range, normalized))
+}
+
+/// Renders the depth pass HumanNorm's depth model expects (see the module docs for the
+/// contract): 1/z min–max normalised over the covered pixels, near = 1, black background,
+/// 3 equal channels, silhouettes antialiased.
+pub fn depth_pass(frame: &Frame, faces: &[[u32; 3]], topo: &Topology) -> Result<DepthMap, RenderError> {
+    let (view_depth, range, normalized) = normalized_disparity(frame, faces)?;
+    let aa = antialias(&normalized, 1, &frame.raster, &frame.clip, faces, topo)?;
+    let image = aa.color.iter().flat_map(|&v| [v; 3]).collect();
+    Ok(DepthMap { image, range, view_depth, normalized, events: aa.events })
+}
+
+/// Backward of [`depth_pass`]: dL/dimage (3 channels per pixel) → dL/dpositions (world).
+///
+/// With D_p = (d_p − lo)/(hi − lo): ∂D_p/∂d_p = 1/(hi − lo), ∂D_p/∂lo = (D_p − 1)/(hi − lo),
+/// ∂D_p/∂hi = −D_p/(hi − lo); lo and hi are the disparities of the pixels in
+/// [`DepthMap::range`], so their gradients are added to those pixels' disparity gradients
+/// (exact wherever the extremes are attained by one pixel each). Then d = 1/z gives
+/// ∂d/∂z = −1/z², and z = Σ b_k w_k goes back through interpolate (to each vertex's clip w)
+/// and rasterize (through b). A scene with a single covered depth (hi = lo) has D ≡ 1 and
+/// only the antialiased silhouette carries gradient.
+pub fn depth_pass_backward(
+    frame: &Frame,
+    faces: &[[u32; 3]],
+    map: &DepthMap,
+    grad_image: &[f32],
+) -> Result<Vec<Vec3>, RenderError> {
+    let r = &frame.raster;
+    let n = r.tri.len();
+    check_len("grad_image", n * 3, grad_image.len())?;
+    check_len("depth map", n, map.normalized.len())?;
+    let g1: Vec<f32> = grad_image.chunks_exact(3).map(|g| g[0] + g[1] + g[2]).collect();
+    let aa = antialias_backward(&map.normalized, 1, r, &frame.clip, faces, &map.events, &g1)?;
+    let mut g_clip = aa.clip;
+    let Some(range) = map.range else { return Ok(frame.clip_backward(&g_clip)) };
+    let span = range.near_disparity - range.far_disparity;
+    let covered = |i: usize| r.tri[i] != 0 && map.view_depth[i] > 0.0;
+    let mut g_disp = vec![0.0f32; n];
+    if span > 0.0 {
+        let (mut g_lo, mut g_hi) = (0.0f64, 0.0f64);
+        for (i, gd) in g_disp.iter_mut().enumerate() {
+            if !covered(i) {
+                continue;
+            }
+            let (g, d) = (aa.color[i], map.normalized[i]);
+            *gd = g / span;
+            g_lo += (g * (d - 1.0) / span) as f64;
+            g_hi -= (g * d / span) as f64;
+        }
+        g_disp[range.far_pixel] += g_lo as f32;
+        g_disp[range.near_pixel] += g_hi as f32;
+    }
+    let g_z: Vec<f32> =
+        (0..n).map(|i| if covered(i) { -g_disp[i] / (map.view_depth[i] * map.view_depth[i]) } else { 0.0 }).collect();
+    let w: Vec<f32> = frame.clip.iter().map(|c| c.w).collect();
+    let ig = interpolate_backward(&w, 1, faces, r, &g_z)?;
+    let g_bary = rasterize_backward(&frame.clip, faces, r, &ig.bary)?;
+    for ((g, b), gw) in g_clip.iter_mut().zip(&g_bary).zip(&ig.attr) {
+        *g += *b;
+        g.w += gw;
+    }
+    Ok(frame.clip_backward(&g_clip))
 }
 
 /// A rendered silhouette mask and what its backward needs.

@@ -2,6 +2,12 @@
 //! perspective-correct barycentrics, and its backward (to the attributes and to the
 //! barycentrics, which [`rasterize_backward`](crate::raster::rasterize_backward) carries on
 //! to vertex positions).
+//!
+//! Contract (nvdiffrast's `interpolate`): input: per-vertex attributes (V × C floats),
+//! faces, the raster. Output: per pixel the barycentric blend of the covering triangle's
+//! attributes (C floats), 0 where empty. Differentiable in the attributes (linear) and in the
+//! barycentrics ([`interpolate_backward`] returns both; pass the latter to
+//! [`rasterize_backward`](crate::raster::rasterize_backward)).
 
 use crate::raster::{check_len, Raster};
 use crate::RenderError;

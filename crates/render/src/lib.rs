@@ -25,7 +25,10 @@ pub mod shapes;
 
 pub use antialias::{antialias, antialias_backward, AaEvent, AntialiasGrad, Antialiased, Topology};
 pub use camera::{Camera, HeadCameraSampler, HeadNormalization, HeadView, ViewWord};
-pub use diff::{mask, mask_backward, normal_map, normal_map_backward, Frame, VertexGrad};
+pub use diff::{
+    depth_pass, depth_pass_backward, mask, mask_backward, normal_map, normal_map_backward, DepthMap, DepthRange, Frame,
+    VertexGrad,
+};
 pub use image::Image;
 pub use interpolate::{interpolate, interpolate_backward, InterpolateGrad};
 pub use passes::{render_pass, Pass};

@@ -6,7 +6,7 @@
 
 use crate::antialias::{antialias, Topology};
 use crate::camera::Camera;
-use crate::diff::{mask, normal_map, Frame};
+use crate::diff::{depth_pass, mask, normal_map, Frame};
 use crate::image::{linear_to_srgb, Image};
 use crate::interpolate::interpolate;
 use crate::raster::{pixel_ndc, RasterOptions};
@@ -70,22 +70,18 @@ pub fn render_pass(
         }
         Pass::Depth => {
             let f = Frame::new(camera, &scene.positions, faces, size, size, opts)?;
-            let d = depth_map(&f, faces)?;
-            Ok(Image::from_channels(size, size, 1, &d))
+            let d = depth_pass(&f, faces, topo)?;
+            Ok(Image::from_channels(size, size, 3, &d.image))
         }
     }
 }
 
-/// Depth as HumanNorm expects it: disparity 1/z (z = distance along the view axis),
-/// min–max normalised over the covered pixels (near = 1), 0 on the background.
+/// Depth as HumanNorm expects it, one channel and not antialiased: disparity 1/z (z =
+/// distance along the view axis), min–max normalised over the covered pixels (near = 1), 0
+/// on the background. [`crate::diff::depth_pass`] is the antialiased, differentiable,
+/// 3-channel form that [`render_pass`] draws.
 pub fn depth_map(frame: &Frame, faces: &[[u32; 3]]) -> Result<Vec<f32>, RenderError> {
-    let w: Vec<f32> = frame.clip.iter().map(|c| c.w).collect();
-    let z = interpolate(&w, 1, faces, &frame.raster)?;
-    let disp: Vec<Option<f32>> =
-        frame.raster.tri.iter().zip(&z).map(|(&t, &z)| (t != 0 && z > 0.0).then(|| 1.0 / z)).collect();
-    let (lo, hi) = disp.iter().flatten().fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), &d| (l.min(d), h.max(d)));
-    let span = hi - lo;
-    Ok(disp.iter().map(|d| d.map_or(0.0, |d| if span > 0.0 { (d - lo) / span } else { 1.0 })).collect())
+    Ok(crate::diff::normalized_disparity(frame, faces)?.2)
 }
 
 #[derive(Clone, Copy)]

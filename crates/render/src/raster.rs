@@ -19,10 +19,26 @@
 //!   serialise a thread);
 //! - barycentrics are computed once per pixel afterwards ("resolve"), not per fragment.
 //!
-//! Clipping: triangles with any vertex in front of the near plane (z < −w) or with w ≤ 0
-//! are rejected, not clipped; fragments beyond the far plane are discarded per pixel, and
-//! triangles with a vertex more than 2²⁰ pixels off-screen are rejected. For the head
-//! cameras (distance 3–5 head radii) nothing comes near the near plane.
+//! Contract (nvdiffrast's `rasterize`): input: clip-space positions (V × 4), faces (F × 3),
+//! an image size, culling. Output per pixel: triangle id + 1 (0 = empty), perspective-correct
+//! barycentrics (b0, b1) of the pixel centre, NDC depth; per triangle its screen orientation.
+//! Differentiable: the barycentrics in the clip positions ([`rasterize_backward`], which
+//! takes dL/d(b0, b1) and returns dL/dclip); the triangle ids and coverage are piecewise
+//! constant (silhouette gradients come from antialias); the depth output is not
+//! differentiated (interpolate clip w or z as an attribute instead, as the depth pass does).
+//!
+//! Clipping: triangles with every vertex inside the near plane (z ≥ −w) and the guard band
+//! (|x|, |y| ≤ G·w, about 2²⁰ pixels off-screen) take the fast path above. The rest are
+//! clipped in homogeneous clip space (Sutherland–Hodgman against the near plane and the four
+//! guard-band planes; the crossing point of an edge is always computed from its inside end,
+//! so two triangles sharing a clipped edge clip it to the same point and stay watertight),
+//! and the clipped polygon is drawn as a fan under the original triangle's id. Triangles
+//! entirely outside one plane are rejected. Fragments beyond the far plane are discarded per
+//! pixel. The barycentrics of every pixel are those of the original triangle (solved in
+//! homogeneous coordinates, valid even when a vertex is behind the eye), so interpolate and
+//! [`rasterize_backward`] need no knowledge of the clipping: the gradient through a clipped
+//! triangle's barycentrics is exact; only the coverage boundary along the near plane has no
+//! gradient (it is not a mesh edge; antialias skips clipped triangles).
 
 use crate::RenderError;
 use glam::{DVec3, Vec4};
@@ -40,7 +56,6 @@ const SUB_BITS: u32 = 8;
 const SUB: i64 = 1 << SUB_BITS;
 const HALF: i64 = SUB / 2;
 const GUARD_PX: f32 = (1 << 20) as f32;
-const INVALID: i32 = i32::MIN;
 
 /// Which triangles to skip by orientation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -168,19 +183,97 @@ struct ScreenVertex {
     z: f32,
 }
 
-fn project_vertex(c: Vec4, w: f32, h: f32) -> ScreenVertex {
-    let invalid = ScreenVertex { x: INVALID, y: INVALID, z: 0.0 };
-    // Near-plane rejection (and w ≤ 0, which is behind the eye); NaN fails both tests.
-    if !(c.w > 0.0 && c.z >= -c.w) {
-        return invalid;
+/// Outcode bit of a vertex with a non-finite coordinate (its triangles are rejected).
+const OUT_NAN: u8 = 1 << 7;
+/// Number of clipping planes (near, then ±x and ±y guard band).
+const PLANES: usize = 5;
+
+/// NDC half-width of the guard band for a `w × h` image: |x/w| ≤ G keeps the pixel
+/// coordinate under [`GUARD_PX`] (so fixed-point coordinates and edge products fit).
+fn guard_ndc(w: usize, h: usize) -> f32 {
+    GUARD_PX / w.max(h) as f32
+}
+
+/// Signed distance of clip point `c` to clipping plane `k` (inside ≥ 0).
+#[inline]
+fn plane_distance(c: Vec4, k: usize, g: f32) -> f32 {
+    match k {
+        0 => c.z + c.w,
+        1 => g * c.w - c.x,
+        2 => g * c.w + c.x,
+        3 => g * c.w - c.y,
+        _ => g * c.w + c.y,
     }
+}
+
+/// Bit k set when the vertex is outside plane k; [`OUT_NAN`] when it is not finite.
+#[inline]
+fn outcode(c: Vec4, g: f32) -> u8 {
+    if !c.is_finite() {
+        return OUT_NAN;
+    }
+    let mut code = 0;
+    for k in 0..PLANES {
+        if plane_distance(c, k, g) < 0.0 {
+            code |= 1 << k;
+        }
+    }
+    // Inside every plane with w ≤ 0 is only possible at x = y = 0, w = 0 and z ≥ 0, a point
+    // no perspective camera produces (its z + w < 0 behind the eye): reject, never divide.
+    if code == 0 && c.w <= 0.0 {
+        return OUT_NAN;
+    }
+    code
+}
+
+/// Projects an inside vertex (outcode 0, so w > 0) to fixed point.
+#[inline]
+fn project_vertex(c: Vec4, w: f32, h: f32) -> ScreenVertex {
     let inv = 1.0 / c.w;
     let sx = (c.x * inv * 0.5 + 0.5) * w;
     let sy = (c.y * inv * 0.5 + 0.5) * h;
-    if !(sx.abs() < GUARD_PX && sy.abs() < GUARD_PX) {
-        return invalid;
-    }
     ScreenVertex { x: (sx * SUB as f32).round() as i32, y: (sy * SUB as f32).round() as i32, z: c.z * inv }
+}
+
+/// Most vertices a triangle clipped by [`PLANES`] planes can have.
+const MAX_CLIPPED: usize = 3 + PLANES;
+
+/// Clips triangle `c` against the planes set in `planes` (bit mask), Sutherland–Hodgman in
+/// homogeneous coordinates. Writes the polygon into `out` and returns its vertex count
+/// (0 when nothing is left). An edge's crossing point is computed from its inside end
+/// toward its outside end whichever way the edge is walked, so neighbours agree exactly.
+fn clip_triangle(c: [Vec4; 3], planes: u8, g: f32, out: &mut [Vec4; MAX_CLIPPED]) -> usize {
+    let mut a = [Vec4::ZERO; MAX_CLIPPED];
+    a[..3].copy_from_slice(&c);
+    let mut n = 3;
+    let mut b = [Vec4::ZERO; MAX_CLIPPED];
+    for k in 0..PLANES {
+        if planes & (1 << k) == 0 {
+            continue;
+        }
+        let mut m = 0;
+        for i in 0..n {
+            let (p, q) = (a[i], a[(i + 1) % n]);
+            let (dp, dq) = (plane_distance(p, k, g), plane_distance(q, k, g));
+            if dp >= 0.0 {
+                b[m] = p;
+                m += 1;
+            }
+            if (dp >= 0.0) != (dq >= 0.0) {
+                let (inside, outside, di, dout) = if dp >= 0.0 { (p, q, dp, dq) } else { (q, p, dq, dp) };
+                let t = di / (di - dout);
+                b[m] = inside + (outside - inside) * t;
+                m += 1;
+            }
+        }
+        if m < 3 {
+            return 0;
+        }
+        a[..m].copy_from_slice(&b[..m]);
+        n = m;
+    }
+    out[..n].copy_from_slice(&a[..n]);
+    n
 }
 
 /// Pixel-centre index range [lo, hi] covered by fixed-point interval [a, b].
@@ -212,9 +305,6 @@ fn raster_triangle(
     target: &Target,
     clip_box: Option<(i64, i64, i64, i64)>,
 ) -> Outcome {
-    if v.iter().any(|p| p.x == INVALID) {
-        return Outcome::Done(0);
-    }
     let (mut x, mut y) = ([v[0].x as i64, v[1].x as i64, v[2].x as i64], [v[0].y as i64, v[1].y as i64, v[2].y as i64]);
     let mut z = [v[0].z, v[1].z, v[2].z];
     let mut area = (x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0]);
@@ -333,12 +423,19 @@ pub fn rasterize(
 ) -> Result<Raster, RenderError> {
     validate(clip.len(), faces, width, height)?;
     let (wf, hf) = (width as f32, height as f32);
-    let screen: Vec<ScreenVertex> = clip.par_iter().with_min_len(4096).map(|&c| project_vertex(c, wf, hf)).collect();
+    let g = guard_ndc(width, height);
+    let codes: Vec<u8> = clip.par_iter().with_min_len(4096).map(|&c| outcode(c, g)).collect();
+    let screen: Vec<ScreenVertex> = clip
+        .par_iter()
+        .zip(&codes)
+        .with_min_len(4096)
+        .map(|(&c, &code)| if code == 0 { project_vertex(c, wf, hf) } else { ScreenVertex { x: 0, y: 0, z: 0.0 } })
+        .collect();
     let zbuf: Vec<AtomicU64> = (0..width * height).map(|_| AtomicU64::new(u64::MAX)).collect();
     let target = Target { zbuf: &zbuf, width, height };
     const CHUNK: usize = 8192;
     let mut facing = vec![0i8; faces.len()];
-    let large: Vec<u32> = faces
+    let large: Vec<(u32, [ScreenVertex; 3])> = faces
         .par_chunks(CHUNK)
         .zip(facing.par_chunks_mut(CHUNK))
         .enumerate()
@@ -346,14 +443,20 @@ pub fn rasterize(
             let mut large = Vec::new();
             for (k, f) in chunk.iter().enumerate() {
                 let t = ci * CHUNK + k;
-                let v = [screen[f[0] as usize], screen[f[1] as usize], screen[f[2] as usize]];
-                fc[k] = match raster_triangle(t, v, opts.cull, &target, None) {
-                    Outcome::Done(s) => s,
-                    Outcome::Large(s) => {
-                        large.push(t as u32);
-                        s
-                    }
-                };
+                let (c0, c1, c2) = (codes[f[0] as usize], codes[f[1] as usize], codes[f[2] as usize]);
+                if c0 | c1 | c2 == 0 {
+                    let v = [screen[f[0] as usize], screen[f[1] as usize], screen[f[2] as usize]];
+                    fc[k] = match raster_triangle(t, v, opts.cull, &target, None) {
+                        Outcome::Done(s) => s,
+                        Outcome::Large(s) => {
+                            large.push((t as u32, v));
+                            s
+                        }
+                    };
+                } else if (c0 | c1 | c2) & OUT_NAN == 0 && c0 & c1 & c2 == 0 {
+                    let c = [clip[f[0] as usize], clip[f[1] as usize], clip[f[2] as usize]];
+                    fc[k] = raster_clipped(t, c, c0 | c1 | c2, g, opts.cull, &target, &mut large);
+                }
             }
             large
         })
@@ -361,10 +464,9 @@ pub fn rasterize(
         .collect();
     if !large.is_empty() {
         let (tw, th) = (width.div_ceil(TILE), height.div_ceil(TILE));
-        let jobs: Vec<(u32, usize)> = large.iter().flat_map(|&t| (0..tw * th).map(move |k| (t, k))).collect();
-        jobs.par_iter().for_each(|&(t, k)| {
-            let f = faces[t as usize];
-            let v = [screen[f[0] as usize], screen[f[1] as usize], screen[f[2] as usize]];
+        let jobs: Vec<(usize, usize)> = (0..large.len()).flat_map(|j| (0..tw * th).map(move |k| (j, k))).collect();
+        jobs.par_iter().for_each(|&(j, k)| {
+            let (t, v) = large[j];
             let (tx, ty) = ((k % tw) as i64, (k / tw) as i64);
             let t0 = TILE as i64;
             let b = (tx * t0, (tx * t0 + t0 - 1), ty * t0, (ty * t0 + t0 - 1));
@@ -375,6 +477,45 @@ pub fn rasterize(
     let mut r = resolve(clip, faces, width, height, &zbuf);
     r.facing = facing;
     Ok(r)
+}
+
+/// Clips triangle `t` (clip vertices `c`, union of outcodes `planes`) and draws the clipped
+/// polygon as a fan under id `t`; large pieces go to `large`. Returns the orientation.
+fn raster_clipped(
+    t: usize,
+    c: [Vec4; 3],
+    planes: u8,
+    g: f32,
+    cull: Cull,
+    target: &Target,
+    large: &mut Vec<(u32, [ScreenVertex; 3])>,
+) -> i8 {
+    let mut poly = [Vec4::ZERO; MAX_CLIPPED];
+    let n = clip_triangle(c, planes, g, &mut poly);
+    // w = 0 can survive only at the corner x = y = 0 of the guard planes: nothing to draw.
+    if n < 3 || poly[..n].iter().any(|v| v.w <= 0.0 || v.w.is_nan()) {
+        return 0;
+    }
+    let (wf, hf) = (target.width as f32, target.height as f32);
+    let mut sv = [ScreenVertex { x: 0, y: 0, z: 0.0 }; MAX_CLIPPED];
+    for (s, v) in sv.iter_mut().zip(&poly[..n]) {
+        *s = project_vertex(*v, wf, hf);
+    }
+    let mut facing = 0;
+    for i in 1..n - 1 {
+        let v = [sv[0], sv[i], sv[i + 1]];
+        let s = match raster_triangle(t, v, cull, target, None) {
+            Outcome::Done(s) => s,
+            Outcome::Large(s) => {
+                large.push((t as u32, v));
+                s
+            }
+        };
+        if facing == 0 {
+            facing = s;
+        }
+    }
+    facing
 }
 
 /// Per pixel: decodes the winning triangle and computes its perspective-correct
@@ -407,21 +548,32 @@ fn resolve(clip: &[Vec4], faces: &[[u32; 3]], width: usize, height: usize, zbuf:
 
 /// Perspective-correct barycentrics of NDC point (px, py) in the clip-space triangle `c`,
 /// and the NDC depth there.
+///
+/// They solve M b = (0, 0, 1) with rows (x_j − px w_j), (y_j − py w_j), (1, 1, 1): the
+/// homogeneous point Σ b_j c_j projects onto the pixel and the weights sum to one. So
+/// b ∝ r0 × r1, which needs no division by any w_j and is valid for triangles with a vertex
+/// behind the eye (clipped by the rasteriser). A degenerate system gives (⅓, ⅓, ⅓).
 pub fn perspective_barycentrics(c: [Vec4; 3], px: f32, py: f32) -> ([f32; 3], f32) {
-    // Screen-space barycentrics λ from the projected vertices, then b_i ∝ λ_i / w_i.
-    let p: [(f64, f64); 3] = c.map(|v| ((v.x / v.w) as f64, (v.y / v.w) as f64));
     let (x, y) = (px as f64, py as f64);
-    let cross = |a: (f64, f64), b: (f64, f64)| (a.0 - x) * (b.1 - y) - (a.1 - y) * (b.0 - x);
-    let l = [cross(p[1], p[2]), cross(p[2], p[0]), cross(p[0], p[1])];
-    let sum = l[0] + l[1] + l[2];
-    if sum == 0.0 || !sum.is_finite() {
-        return ([1.0 / 3.0; 3], (c[0].z / c[0].w));
+    let r0 = DVec3::new(
+        c[0].x as f64 - x * c[0].w as f64,
+        c[1].x as f64 - x * c[1].w as f64,
+        c[2].x as f64 - x * c[2].w as f64,
+    );
+    let r1 = DVec3::new(
+        c[0].y as f64 - y * c[0].w as f64,
+        c[1].y as f64 - y * c[1].w as f64,
+        c[2].y as f64 - y * c[2].w as f64,
+    );
+    let q = r0.cross(r1);
+    let sum = q.x + q.y + q.z;
+    let b = q / sum;
+    let w = b.dot(DVec3::new(c[0].w as f64, c[1].w as f64, c[2].w as f64));
+    if sum == 0.0 || !b.is_finite() || w == 0.0 {
+        return ([1.0 / 3.0; 3], c[0].z / c[0].w);
     }
-    let l = l.map(|v| v / sum);
-    let z = l[0] * (c[0].z / c[0].w) as f64 + l[1] * (c[1].z / c[1].w) as f64 + l[2] * (c[2].z / c[2].w) as f64;
-    let q = [l[0] / c[0].w as f64, l[1] / c[1].w as f64, l[2] / c[2].w as f64];
-    let s = q[0] + q[1] + q[2];
-    ([(q[0] / s) as f32, (q[1] / s) as f32, (q[2] / s) as f32], z as f32)
+    let z = b.dot(DVec3::new(c[0].z as f64, c[1].z as f64, c[2].z as f64)) / w;
+    ([b.x as f32, b.y as f32, b.z as f32], z as f32)
 }
 
 /// Backward of [`rasterize`]: given dL/d(b0, b1) per pixel, returns dL/dclip per vertex.
@@ -585,11 +737,108 @@ mod tests {
         let back = rasterize(&clip, &flipped, 32, 32, cull).unwrap();
         assert!(front.tri.iter().any(|&t| t != 0));
         assert!(back.tri.iter().all(|&t| t == 0));
-        // A vertex in front of the near plane rejects the triangle.
+        // A vertex in front of the near plane clips the triangle: it still covers pixels,
+        // but fewer than the unclipped one whose near vertex was pulled back.
         let mut near = clip.clone();
         near[1].z = -3.0;
         let r = rasterize(&near, &faces, 32, 32, RasterOptions::default()).unwrap();
-        assert!(r.tri.iter().all(|&t| t == 0 || t == 2));
+        let full = rasterize(&clip, &faces, 32, 32, RasterOptions::default()).unwrap();
+        let count = |r: &Raster, t: u32| r.tri.iter().filter(|&&x| x == t).count();
+        assert!(count(&r, 1) > 0 && count(&r, 1) < count(&full, 1), "{} {}", count(&r, 1), count(&full, 1));
+        assert_eq!(r.facing[0], full.facing[0]);
+        // Entirely in front of the near plane: rejected.
+        let mut all = clip.clone();
+        all.iter_mut().for_each(|c| c.z = -2.0 * c.w);
+        let r = rasterize(&all, &faces, 32, 32, RasterOptions::default()).unwrap();
+        assert!(r.tri.iter().all(|&t| t == 0));
+    }
+
+    /// A camera at the origin looking down −z over a floor that runs from behind the eye to
+    /// far ahead: both floor triangles cross the near plane (and have vertices behind the
+    /// eye, w < 0).
+    fn floor_scene() -> (crate::camera::Camera, Vec<glam::Vec3>, Vec<[u32; 3]>) {
+        use glam::Vec3;
+        let cam = crate::camera::Camera::look_at(Vec3::ZERO, Vec3::new(0.0, -0.3, -1.0), 60.0, 0.1, 50.0);
+        let y = -0.5;
+        let pos =
+            vec![Vec3::new(-3.0, y, 2.0), Vec3::new(3.0, y, 2.5), Vec3::new(2.5, y, -12.0), Vec3::new(-2.0, y, -11.0)];
+        (cam, pos, vec![[0, 1, 2], [0, 2, 3]])
+    }
+
+    #[test]
+    fn near_plane_clipping_matches_ray_casting_and_is_watertight() {
+        let (cam, pos, faces) = floor_scene();
+        let clip = cam.project(&pos);
+        assert!(clip[0].w < 0.0 && clip[1].w < 0.0, "two vertices behind the eye");
+        let (w, h) = (64, 48);
+        let mut cam = cam;
+        cam.aspect = w as f32 / h as f32;
+        let clip = cam.project(&pos);
+        let r = rasterize(&clip, &faces, w, h, RasterOptions::default()).unwrap();
+        // Reference: the ray through each pixel centre against the floor polygon, in front
+        // of the near plane and before the far plane (view depth along the camera axis).
+        let axis = (cam.target - cam.eye).normalize();
+        let inside_quad = |p: glam::Vec3| {
+            let n = pos.len();
+            let side = |i: usize| {
+                let (a, b) = (pos[i], pos[(i + 1) % n]);
+                (b.z - a.z) * (p.x - a.x) - (b.x - a.x) * (p.z - a.z)
+            };
+            (0..n).all(|i| side(i) >= 0.0) || (0..n).all(|i| side(i) <= 0.0)
+        };
+        let (mut covered, mut mismatched, mut worst) = (0, 0, 0.0f32);
+        for i in 0..w * h {
+            let (ray_o, ray_d) = crate::passes::pixel_ray(&cam, i % w, i / w, w, h);
+            let t = (-0.5 - ray_o.y) / ray_d.y;
+            let hit = (t > 0.0).then(|| ray_o + ray_d * t);
+            let depth_ok = hit.is_some_and(|p| {
+                let z = (p - cam.eye).dot(axis);
+                z > cam.near && z < cam.far
+            });
+            let want = depth_ok && hit.is_some_and(inside_quad);
+            let got = r.tri[i] != 0;
+            if want != got {
+                mismatched += 1;
+                continue;
+            }
+            if got {
+                covered += 1;
+                let f = faces[r.tri[i] as usize - 1];
+                let [b0, b1] = r.bary[i];
+                let p = pos[f[0] as usize] * b0 + pos[f[1] as usize] * b1 + pos[f[2] as usize] * (1.0 - b0 - b1);
+                worst = worst.max(p.distance(hit.unwrap()) / t);
+            }
+        }
+        assert!(covered > w * h / 3, "{covered} covered");
+        // Edge pixels may differ by rounding; there is no band of missing pixels.
+        assert!(mismatched <= w / 4, "{mismatched} pixels disagree with ray casting");
+        assert!(worst < 1e-4, "interpolated point off the ray by {worst} (relative)");
+        // Watertight across the clipped diagonal: every pixel at most once, and the union is
+        // the two-triangle raster.
+        let a = rasterize(&clip, &faces[..1], w, h, RasterOptions::default()).unwrap();
+        let b = rasterize(&clip, &faces[1..], w, h, RasterOptions::default()).unwrap();
+        for i in 0..w * h {
+            let n = (a.tri[i] != 0) as u32 + (b.tri[i] != 0) as u32;
+            assert!(n <= 1, "pixel {i} covered twice");
+            assert_eq!(n == 1, r.tri[i] != 0, "pixel {i}");
+        }
+    }
+
+    #[test]
+    fn guard_band_clipping_draws_huge_triangles() {
+        // Vertices a million NDC units (8 million pixels) off-screen, beyond the guard band
+        // (formerly rejected): the triangle covers the whole screen and the barycentrics
+        // reproduce the pixel up to their f32 precision (b·1e6 ≈ 0.03 NDC, a quarter pixel).
+        let clip = [Vec4::new(-1e6, -1e6, 0.0, 1.0), Vec4::new(1e6, -1e6, 0.0, 1.0), Vec4::new(0.0, 1e6, 0.0, 1.0)];
+        let r = rasterize(&clip, &[[0, 1, 2]], 16, 16, RasterOptions::default()).unwrap();
+        assert!(r.tri.iter().all(|&t| t == 1));
+        for i in 0..256 {
+            let [b0, b1] = r.bary[i];
+            let b = [b0, b1, 1.0 - b0 - b1];
+            let x: f64 = (0..3).map(|k| clip[k].x as f64 * b[k] as f64).sum();
+            let (px, _) = r.pixel_ndc(i % 16, i / 16);
+            assert!((x - px as f64).abs() < 0.06, "{x} vs {px}");
+        }
     }
 
     #[test]

@@ -6,7 +6,9 @@ use glam::{Vec3, Vec4};
 use strandhead_geom::TriMesh;
 use strandhead_render::antialias::{antialias, antialias_backward, Topology};
 use strandhead_render::camera::Camera;
-use strandhead_render::diff::{mask, mask_backward, normal_map, normal_map_backward, Frame};
+use strandhead_render::diff::{
+    depth_pass, depth_pass_backward, mask, mask_backward, normal_map, normal_map_backward, Frame,
+};
 use strandhead_render::interpolate::{interpolate, interpolate_backward};
 use strandhead_render::raster::{rasterize_backward, RasterOptions};
 use strandhead_render::shapes::{cuboid, ellipsoid};
@@ -232,4 +234,147 @@ fn camera_projection_backward_is_the_transpose() {
         let dn = cam.project(&q)[0].dot(g[0]);
         assert!(((up - dn) / 2e-2 - a[k]).abs() < 1e-3);
     }
+}
+
+#[test]
+fn depth_pass_gradients_match_finite_differences() {
+    let (m, cam) = scene();
+    let opts = RasterOptions::default();
+    let topo = Topology::new(&m.faces);
+    let f = Frame::new(&cam, &m.positions, &m.faces, SIZE, SIZE, opts).unwrap();
+    let d = depth_pass(&f, &m.faces, &topo).unwrap();
+    let range = d.range.expect("the scene covers pixels");
+    assert_eq!(d.normalized()[range.near_pixel], 1.0);
+    assert_eq!(d.normalized()[range.far_pixel], 0.0);
+    assert!(d.image.iter().all(|v| (0.0..=1.0).contains(v)));
+    for (i, &t) in f.raster.tri.iter().enumerate() {
+        assert_eq!(d.image[3 * i], d.image[3 * i + 2]);
+        if t == 0 && d.events().iter().all(|e| e.target as usize != i) {
+            assert_eq!(d.image[3 * i], 0.0, "background must be black");
+        }
+    }
+    let w = weights(SIZE * SIZE * 3, 17);
+    let g = depth_pass_backward(&f, &m.faces, &d, &w).unwrap();
+    assert!(g.iter().all(|v| v.is_finite()));
+    // The discrete state includes the pixels that attain the min and max disparity.
+    let loss = |p: &[Vec3]| {
+        let f = Frame::new(&cam, p, &m.faces, SIZE, SIZE, opts).unwrap();
+        let d = depth_pass(&f, &m.faces, &topo).unwrap();
+        let r = d.range.unwrap();
+        let mut sig = signature(&f.raster.tri, d.events());
+        sig.extend([r.near_pixel as u32, r.far_pixel as u32]);
+        (dot(&d.image, &w), sig)
+    };
+    let n = check_positions(&m.positions, &g, &visible_vertices(&f, &m.faces, 2), 1e-3, 2e-2, &loss);
+    assert!(n >= 30, "only {n} coordinates checked");
+    // The vertices of the triangles at the extremes carry the min–max share: moving the
+    // nearest point nearer changes every normalised value, so they must be among the checked.
+    let near_t = f.raster.triangle(range.near_pixel).unwrap();
+    let far_t = f.raster.triangle(range.far_pixel).unwrap();
+    let extremes: Vec<usize> = [m.faces[near_t], m.faces[far_t]].iter().flatten().map(|&v| v as usize).collect();
+    let n = check_positions(&m.positions, &g, &extremes, 1e-3, 2e-2, &loss);
+    assert!(n >= 6, "only {n} extreme-vertex coordinates checked");
+    // Scaling the scene about the eye leaves every projection, and so the coverage and the
+    // silhouettes, unchanged, and multiplies every disparity by the same factor, which the
+    // min–max normalisation removes: the image is invariant, so the directional derivative
+    // along (p − eye) must vanish. (Without the min–max share it would not.)
+    let radial: f64 = (0..m.positions.len()).map(|v| g[v].dot(m.positions[v] - cam.eye) as f64).sum();
+    let scale: f64 = (0..m.positions.len()).map(|v| (g[v].length() * (m.positions[v] - cam.eye).length()) as f64).sum();
+    assert!(radial.abs() < 1e-3 * scale, "derivative along the eye rays {radial} (scale {scale})");
+}
+
+#[test]
+fn depth_pass_background_and_bad_input() {
+    let (m, cam) = scene();
+    let topo = Topology::new(&m.faces);
+    // Looking away from the scene: nothing covered, all black, zero gradient.
+    let away = Camera::look_at(Vec3::new(0.0, 0.0, 4.0), Vec3::new(0.0, 0.0, 8.0), 38.0, 0.5, 20.0);
+    let f = Frame::new(&away, &m.positions, &m.faces, SIZE, SIZE, RasterOptions::default()).unwrap();
+    let d = depth_pass(&f, &m.faces, &topo).unwrap();
+    assert!(d.range.is_none() && d.image.iter().all(|&v| v == 0.0));
+    let g = depth_pass_backward(&f, &m.faces, &d, &vec![1.0; SIZE * SIZE * 3]).unwrap();
+    assert!(g.iter().all(|v| *v == Vec3::ZERO));
+    let f = Frame::new(&cam, &m.positions, &m.faces, SIZE, SIZE, RasterOptions::default()).unwrap();
+    let d = depth_pass(&f, &m.faces, &topo).unwrap();
+    assert!(depth_pass_backward(&f, &m.faces, &d, &[0.0; 7]).is_err());
+}
+
+/// Prism normals are area-weighted vertex normals of each strand's own triangles, so
+/// [`VertexGrad::through_vertex_normals`] carries the normal-map gradient to the prism
+/// vertices, and `prism_backward` on to the strand points: checked end to end against
+/// finite differences in the strand points.
+#[test]
+fn normal_map_gradient_reaches_strand_points_through_prisms() {
+    use strandhead_geom::prism::{self, PrismConfig, Radius};
+    use strandhead_render::normals::vertex_normals;
+    let (c, r) = (Vec3::new(0.0, 1.72, 0.0), Vec3::new(0.078, 0.115, 0.098));
+    let groom = strandhead_render::shapes::groom_on_ellipsoid(c, r, 6, 8, 3);
+    let cfg = PrismConfig { sides: 4, center: c };
+    let radius = Radius::Uniform(0.004);
+    let mesh = prism::prismatize(&groom, radius, &cfg).unwrap();
+    let own = vertex_normals(mesh.positions(), mesh.faces());
+    let worst = own.iter().zip(mesh.normals()).map(|(a, b)| a.distance(*b)).fold(0.0f32, f32::max);
+    assert!(worst < 1e-5, "prism normals differ from area-weighted vertex normals by {worst}");
+    let faces = mesh.faces().to_vec();
+    let topo = Topology::new(&faces);
+    let cam = Camera::look_at(c + Vec3::new(0.25, 0.05, -0.35), c - Vec3::new(0.0, 0.08, 0.0), 30.0, 0.1, 5.0);
+    let size = 48;
+    let w = weights(size * size * 3, 21);
+    let opts = RasterOptions::default();
+    let loss = |pts: &[Vec3]| {
+        let m = {
+            let mut out = strandhead_geom::StrandMesh::new();
+            prism::prismatize_into(pts, 8, radius, &cfg, &mut out).unwrap();
+            out
+        };
+        let f = Frame::new(&cam, m.positions(), &faces, size, size, opts).unwrap();
+        let nm = normal_map(&f, m.normals(), &faces, &topo).unwrap();
+        (dot(&nm.image, &w), signature(&f.raster.tri, nm.events()))
+    };
+    let f = Frame::new(&cam, mesh.positions(), &faces, size, size, opts).unwrap();
+    let nm = normal_map(&f, mesh.normals(), &faces, &topo).unwrap();
+    assert!(f.raster.tri.iter().filter(|&&t| t != 0).count() > 100);
+    let g = normal_map_backward(&f, mesh.normals(), &faces, &nm, &w).unwrap();
+    let g_vert = g.through_vertex_normals(mesh.positions(), &faces);
+    let g_pts = prism::prism_backward(groom.points(), 8, radius, &cfg, &g_vert).unwrap().points;
+    // Every non-root point of every strand.
+    let pts: Vec<usize> = (0..groom.num_points()).filter(|i| i % 8 != 0).collect();
+    // h = 0.1 mm: small against the 4 mm prisms, large against f32 rounding of positions
+    // near y = 1.7 m (steps of 1e-5 m are already noise-dominated).
+    let n = check_positions(groom.points(), &g_pts, &pts, 1e-4, 2e-2, &loss);
+    assert!(n >= 60, "only {n} coordinates checked");
+}
+
+/// Triangles crossing the near plane (here with vertices behind the eye) are clipped by the
+/// rasteriser; their barycentrics are still those of the original triangle, so the
+/// gradient through interpolate and rasterize is exact for every vertex, the ones behind
+/// the eye included.
+#[test]
+fn clipped_triangles_have_exact_barycentric_gradients() {
+    let cam = Camera::look_at(Vec3::ZERO, Vec3::new(0.0, -0.3, -1.0), 60.0, 0.1, 50.0);
+    let positions = vec![
+        Vec3::new(-3.0, -0.5, 2.0),
+        Vec3::new(3.0, -0.6, 2.5),
+        Vec3::new(2.5, -0.4, -12.0),
+        Vec3::new(-2.0, -0.5, -11.0),
+    ];
+    let faces = vec![[0, 1, 2], [0, 2, 3]];
+    let opts = RasterOptions::default();
+    let f = Frame::new(&cam, &positions, &faces, SIZE, SIZE, opts).unwrap();
+    assert!(f.clip[0].w < 0.0 && f.clip[1].w < 0.0);
+    let covered = f.raster.tri.iter().filter(|&&t| t != 0).count();
+    assert!(covered > SIZE * SIZE / 3, "{covered}");
+    let attr = weights(positions.len() * 2, 31);
+    let g_out = weights(SIZE * SIZE * 2, 37);
+    let ig = interpolate_backward(&attr, 2, &faces, &f.raster, &g_out).unwrap();
+    let g_pos = f.clip_backward(&rasterize_backward(&f.clip, &faces, &f.raster, &ig.bary).unwrap());
+    assert!(g_pos.iter().all(|g| g.is_finite()));
+    // Coverage changes along the near-plane edge as vertices move: coordinates where any
+    // pixel changes triangle at ±h are skipped (the loss is only piecewise smooth).
+    let loss = |p: &[Vec3]| {
+        let f = Frame::new(&cam, p, &faces, SIZE, SIZE, opts).unwrap();
+        (dot(&interpolate(&attr, 2, &faces, &f.raster).unwrap(), &g_out), f.raster.tri)
+    };
+    let n = check_positions(&positions, &g_pos, &[0, 1, 2, 3], 1e-3, 2e-2, &loss);
+    assert!(n >= 6, "only {n} coordinates checked");
 }
