@@ -121,7 +121,12 @@ pub fn unet_spec(f: &JsonFile) -> Result<UNetSpec, GuideError> {
     if types.len() != n {
         return Err(f.bad("down_block_types", &format!("{n} entries (as block_out_channels)")));
     }
-    let heads = f.per_block("attention_head_dim", n, 8)?;
+    // diffusers' `attention_head_dim` is, for SD 1.x, the number of heads (a historical
+    // misnomer); newer configs may say so explicitly with `num_attention_heads`.
+    let heads = match f.value.get("num_attention_heads") {
+        None | Some(Value::Null) => f.per_block("attention_head_dim", n, 8)?,
+        Some(_) => f.per_block("num_attention_heads", n, 8)?,
+    };
     let layers = f.per_block("transformer_layers_per_block", n, 1)?;
     let mut blocks = Vec::with_capacity(n);
     for i in 0..n {
