@@ -17,6 +17,12 @@ struct Cli {
 // Each subcommand lives in `cmd/<name>.rs` with an `Args` struct and `run(args)`.
 #[derive(Subcommand)]
 enum Command {
+    /// Prompt → head avatar with strand hair: the full pipeline, one output folder (see docs/GENERATE.md).
+    Generate(cmd::generate::Args),
+    /// Recompute a generate folder's metrics from its files and compare with report.json.
+    Eval(cmd::eval::Args),
+    /// Run `generate` for every prompt of a file (one folder each), optionally one shard I/N.
+    Batch(cmd::batch::Args),
     /// Differentiable prismatization of a strand file into a triangle mesh (OBJ or PLY).
     Prism(cmd::prism::Args),
     /// Convert hair between .data, .ply, .obj and .usda (chosen by extension).
@@ -31,6 +37,10 @@ enum Command {
     TrainCodec(cmd::train_codec::Args),
     /// Fit a neural scalp texture to a groom on a head folder → nst.safetensors, hair_guides.data, fit_error.json.
     Fit(cmd::fit::Args),
+    /// Edit a generated folder's hair: cut, curl, recolor, thin, densify, comb, by region (see docs/EDIT.md).
+    Edit(cmd::edit::Args),
+    /// Move a folder's hair onto another head (a head folder or a prompt) (see docs/EDIT.md).
+    Transfer(cmd::transfer::Args),
     /// Micro-benchmarks; each prints one JSON line.
     #[command(subcommand)]
     Bench(cmd::bench::BenchCommand),
@@ -44,6 +54,9 @@ enum Command {
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Generate(a) => cmd::generate::run(a),
+        Command::Eval(a) => cmd::eval::run(a),
+        Command::Batch(a) => cmd::batch::run(a),
         Command::Prism(a) => cmd::prism::run(a),
         Command::Convert(a) => cmd::convert::run(a),
         Command::Hair(a) => cmd::hair::run(a),
@@ -51,6 +64,8 @@ fn main() {
         Command::Render(a) => cmd::render::run(a),
         Command::TrainCodec(a) => cmd::train_codec::run(a),
         Command::Fit(a) => cmd::fit::run(a),
+        Command::Edit(a) => cmd::edit::run(a),
+        Command::Transfer(a) => cmd::transfer::run(a),
         Command::Bench(a) => cmd::bench::run(a),
         Command::Head(a) => cmd::head::run(a),
         Command::Assets(a) => cmd::assets::run(a),

@@ -149,6 +149,7 @@ fn fit(a: &[String]) {
         resolution: res,
         kind,
         init_from_encoder: init,
+        init_solve_smoothness: a.get(8).map(|s| s.parse().unwrap()),
         steps,
         lr,
         max_seconds: 1e9,

@@ -31,5 +31,5 @@ pub mod weights;
 pub use error::CodecError;
 pub use frame::{RootFrame, POINTS, SEGMENTS, STRAND_DIM};
 pub use model::{CodecConfig, StrandCodec};
-pub use nst::{fit_nst, FitConfig, FitReport, Nst, NstKind};
+pub use nst::{fit_nst, solve_map, DecodedMap, FitConfig, FitReport, Nst, NstDecoder, NstKind};
 pub use train::{train, TrainConfig, TrainReport};

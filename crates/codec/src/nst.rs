@@ -52,6 +52,12 @@ pub struct FitConfig {
     pub loss: LossWeights,
     /// Initialise a direct map by splatting encoder latents (otherwise zeros).
     pub init_from_encoder: bool,
+    /// With `init_from_encoder`: instead of the splat (a per-texel weighted average, which
+    /// blends the latents of neighbouring roots), solve for the map whose bilinear samples
+    /// best reproduce each root's encoder latent, with this weight on a texel-Laplacian
+    /// smoothness term (see [`solve_map`]). `None` keeps the splat.
+    #[serde(default)]
+    pub init_solve_smoothness: Option<f64>,
     /// Seed (Fourier net init).
     pub seed: u64,
     /// Log every this many steps.
@@ -69,6 +75,7 @@ impl Default for FitConfig {
             max_seconds: 28.0,
             loss: LossWeights::default(),
             init_from_encoder: true,
+            init_solve_smoothness: None,
             seed: 1,
             log_every: 25,
         }
@@ -342,6 +349,106 @@ fn splat(b: &Bilinear, latents: &[f32], resolution: usize, channels: usize) -> V
         .collect()
 }
 
+/// The latent map `M` (`R² × C`) minimising `Σ_i ‖B_i M − z_i‖² + λ Σ_{texel edges} ‖M_a − M_b‖²`:
+/// bilinear samples at the roots reproduce the per-root latents `z` (`N × C`) as closely as a
+/// smooth map allows. The splat average blends neighbouring roots' latents inside a texel;
+/// this solve does not, so a decoded root starts near the codec's own reconstruction instead
+/// of a mix of its neighbours. Solved per channel by conjugate gradients on the normal
+/// equations (shared sparse matrix `BᵀB + λL`, SPD for λ > 0), starting from the splat, at
+/// most `max_iters` iterations; deterministic (sequential sums).
+pub fn solve_map(
+    b: &Bilinear,
+    latents: &[f32],
+    resolution: usize,
+    channels: usize,
+    lambda: f64,
+    max_iters: usize,
+) -> Result<Vec<f32>, CodecError> {
+    if !(lambda.is_finite() && lambda > 0.0) {
+        return Err(CodecError::Config(format!("NST solve smoothness {lambda} must be positive and finite")));
+    }
+    let n = b.host.len();
+    if latents.len() != n * channels {
+        return Err(CodecError::Mismatch { what: "latent floats", expected: n * channels, got: latents.len() });
+    }
+    let r = resolution;
+    let t = r * r;
+    let start = splat(b, latents, r, channels);
+    // A·x = Bᵀ(B x) + λ L x, with L the 4-neighbour grid Laplacian (Neumann border).
+    let apply = |x: &[f64], out: &mut [f64]| {
+        out.iter_mut().for_each(|o| *o = 0.0);
+        for (idx, w) in &b.host {
+            let s: f64 = (0..4).map(|k| w[k] as f64 * x[idx[k] as usize]).sum();
+            for k in 0..4 {
+                out[idx[k] as usize] += w[k] as f64 * s;
+            }
+        }
+        for y in 0..r {
+            for xx in 0..r {
+                let i = y * r + xx;
+                let mut acc = 0.0;
+                for (ny, nx) in [(y.wrapping_sub(1), xx), (y + 1, xx), (y, xx.wrapping_sub(1)), (y, xx + 1)] {
+                    if ny < r && nx < r {
+                        acc += x[i] - x[ny * r + nx];
+                    }
+                }
+                out[i] += lambda * acc;
+            }
+        }
+    };
+    let dot = |a: &[f64], c: &[f64]| a.iter().zip(c).map(|(x, y)| x * y).sum::<f64>();
+    let mut map = start.clone();
+    let (mut x, mut rhs, mut res, mut p, mut ap) =
+        (vec![0f64; t], vec![0f64; t], vec![0f64; t], vec![0f64; t], vec![0f64; t]);
+    for ch in 0..channels {
+        rhs.iter_mut().for_each(|v| *v = 0.0);
+        for (i, (idx, w)) in b.host.iter().enumerate() {
+            let z = latents[i * channels + ch] as f64;
+            for k in 0..4 {
+                rhs[idx[k] as usize] += w[k] as f64 * z;
+            }
+        }
+        for i in 0..t {
+            x[i] = start[i * channels + ch] as f64;
+        }
+        apply(&x, &mut ap);
+        for i in 0..t {
+            res[i] = rhs[i] - ap[i];
+            p[i] = res[i];
+        }
+        let tol = 1e-10 * dot(&rhs, &rhs).max(1e-30);
+        let mut rr = dot(&res, &res);
+        for _ in 0..max_iters {
+            if rr <= tol {
+                break;
+            }
+            apply(&p, &mut ap);
+            let pap = dot(&p, &ap);
+            if pap <= 0.0 || !pap.is_finite() {
+                break;
+            }
+            let alpha = rr / pap;
+            for i in 0..t {
+                x[i] += alpha * p[i];
+                res[i] -= alpha * ap[i];
+            }
+            let rr_new = dot(&res, &res);
+            let beta = rr_new / rr;
+            rr = rr_new;
+            for i in 0..t {
+                p[i] = res[i] + beta * p[i];
+            }
+        }
+        for i in 0..t {
+            map[i * channels + ch] = x[i] as f32;
+        }
+    }
+    if map.iter().any(|v| !v.is_finite()) {
+        return Err(CodecError::Diverged("NST least-squares init"));
+    }
+    Ok(map)
+}
+
 /// Fits a latent map to a groom. `strands`: the target guides (100 points each, world);
 /// `uvs`, `frames`: each root's scalp UV and frame. Returns the fitted map and a report;
 /// the report's final error is measured on strands decoded through [`Nst::decode`].
@@ -373,7 +480,11 @@ pub fn fit_nst(
     let gen = match cfg.kind {
         NstKind::Direct => {
             let init = if cfg.init_from_encoder {
-                splat(&bil, &codec.encode_local(&disp)?, r, c)
+                let z = codec.encode_local(&disp)?;
+                match cfg.init_solve_smoothness {
+                    Some(lambda) => solve_map(&bil, &z, r, c, lambda, 200)?,
+                    None => splat(&bil, &z, r, c),
+                }
             } else {
                 vec![0.0; r * r * c]
             };
@@ -451,4 +562,110 @@ pub fn fit_nst(
         curve,
     };
     Ok((nst, report))
+}
+
+/// A latent map's decoder with gradients, for optimising the map under losses computed
+/// elsewhere (on the host): [`NstDecoder::forward`] decodes the world points of every root
+/// and keeps the autograd graph; [`NstDecoder::backward`] takes `dL/dpoints` (one vector per
+/// point, roots included and ignored: they are fixed) and returns `dL/dmap`, by
+/// back-propagating `Σ points · grad` through the decoder and the bilinear sampling.
+pub struct NstDecoder {
+    codec: StrandCodec,
+    bil: Bilinear,
+    roots: Tensor,
+    frames: Tensor,
+    resolution: usize,
+    channels: usize,
+    strands: usize,
+}
+
+/// One forward pass of [`NstDecoder`]: the decoded points on the host and the graph.
+pub struct DecodedMap {
+    var: Var,
+    points: Tensor,
+    /// The decoded world strands (100 points each, root first, in root order).
+    pub strands: StrandSet,
+}
+
+impl NstDecoder {
+    /// A decoder for roots at `uvs` (in `[0, 1]²`) with world positions `roots` and frames
+    /// `frames`, on a `resolution²` map with the codec's latent size.
+    pub fn new(
+        codec: &StrandCodec,
+        uvs: &[Vec2],
+        roots: &[Vec3],
+        frames: &[RootFrame],
+        resolution: usize,
+    ) -> Result<NstDecoder, CodecError> {
+        if uvs.len() != roots.len() {
+            return Err(CodecError::Mismatch { what: "root uvs", expected: roots.len(), got: uvs.len() });
+        }
+        let codec = codec.detached().to_dtype(DType::F32)?;
+        let (roots_t, frames_t) = crate::model::frames_tensors(roots, frames, DType::F32)?;
+        Ok(NstDecoder {
+            bil: Bilinear::new(uvs, resolution, DType::F32)?,
+            channels: codec.latent_dim(),
+            codec,
+            roots: roots_t,
+            frames: frames_t,
+            resolution,
+            strands: roots.len(),
+        })
+    }
+
+    /// Floats in a map this decoder reads (`resolution² × latent`).
+    pub fn map_len(&self) -> usize {
+        self.resolution * self.resolution * self.channels
+    }
+
+    fn check(&self, map: &[f32]) -> Result<(), CodecError> {
+        if map.len() != self.map_len() {
+            return Err(CodecError::Mismatch { what: "latent map floats", expected: self.map_len(), got: map.len() });
+        }
+        Ok(())
+    }
+
+    /// Decodes every root's strand from `map`, keeping the graph for [`NstDecoder::backward`].
+    pub fn forward(&self, map: &[f32]) -> Result<DecodedMap, CodecError> {
+        self.check(map)?;
+        let var = Var::from_slice(map, (self.resolution * self.resolution, self.channels), &Device::Cpu)?;
+        let z = self.bil.sample(var.as_tensor())?;
+        let points = self.codec.decode_world(&z, &self.roots, &self.frames)?; // (N, 100, 3)
+        let flat = points.flatten_all()?.to_vec1::<f32>()?;
+        let pts: Vec<Vec3> = flat.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect();
+        let strands = StrandSet::from_uniform(pts, crate::frame::POINTS)
+            .map_err(|e| CodecError::Strands(format!("decoded strands: {e}")))?;
+        Ok(DecodedMap { var, points, strands })
+    }
+
+    /// `dL/dmap` (`resolution² × latent` floats) for `dL/dpoints` = `grad` (one per decoded
+    /// point, strand-major).
+    pub fn backward(&self, decoded: DecodedMap, grad: &[Vec3]) -> Result<Vec<f32>, CodecError> {
+        let n = self.strands * crate::frame::POINTS;
+        if grad.len() != n {
+            return Err(CodecError::Mismatch { what: "point gradients", expected: n, got: grad.len() });
+        }
+        let g: Vec<f32> = grad.iter().flat_map(|v| v.to_array()).collect();
+        let g = Tensor::from_vec(g, decoded.points.dims(), &Device::Cpu)?;
+        let total = (&decoded.points * &g)?.sum_all()?;
+        let grads = total.backward()?;
+        let gm = match grads.get(decoded.var.as_tensor()) {
+            Some(t) => t.flatten_all()?.to_vec1::<f32>()?,
+            // No path from the map to the points (no strands): the gradient is zero.
+            None => vec![0.0; self.map_len()],
+        };
+        Ok(gm)
+    }
+
+    /// Decodes without a graph.
+    pub fn decode(&self, map: &[f32]) -> Result<StrandSet, CodecError> {
+        self.check(map)?;
+        let z = self.bil.sample_host(map, self.channels);
+        let z = Tensor::from_vec(z, (self.strands, self.channels), &Device::Cpu)?;
+        let points = self.codec.decode_world(&z, &self.roots, &self.frames)?;
+        let flat = points.flatten_all()?.to_vec1::<f32>()?;
+        let pts: Vec<Vec3> = flat.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect();
+        StrandSet::from_uniform(pts, crate::frame::POINTS)
+            .map_err(|e| CodecError::Strands(format!("decoded strands: {e}")))
+    }
 }

@@ -97,7 +97,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 }
 
 /// A camera orbiting the scene's bounding sphere so that it fills most of the frame.
-fn view_camera(center: Vec3, radius: f32, az: f32, el: f32) -> Camera {
+pub fn view_camera(center: Vec3, radius: f32, az: f32, el: f32) -> Camera {
     let fovy = 30.0f32;
     let dist = radius * 1.08 / (0.5 * fovy).to_radians().sin();
     let el = el.clamp(-89.9, 90.0);
@@ -180,6 +180,61 @@ fn strand_jitter(i: usize) -> f32 {
 /// taken as 0.035 m² when the folder does not say, kept within 0.2–2 mm.
 fn preview_radius(n: usize) -> f32 {
     (0.035 / (std::f32::consts::PI * n.max(1) as f32)).sqrt().clamp(0.0002, 0.002)
+}
+
+/// A scene of a head mesh (sRGB skin colour) and strands with a linear-RGB colour per
+/// strand at its root and at its tip (interpolated along it); returns it with the centre
+/// and radius to frame. `generate` renders its preview and turntable through this.
+pub fn hair_scene(
+    head: &TriMesh,
+    skin_srgb: [f32; 3],
+    strands: &StrandSet,
+    root_linear: &[[f32; 3]],
+    tip_linear: &[[f32; 3]],
+) -> anyhow::Result<(Scene, Vec3, f32)> {
+    let mut scene = Scene::new();
+    scene.add_mesh("head", Material::Skin, head, Vec3::from_array(skin_srgb.map(srgb_to_linear)));
+    let strands = strands.filter(|_, s| s.len() >= 2);
+    if !strands.is_empty() {
+        let strands = match strands.uniform_points() {
+            Some(_) => strands,
+            None => strands.resample(100),
+        };
+        let center = head.bounds().map_or(Vec3::ZERO, |(lo, hi)| 0.5 * (lo + hi));
+        let mesh = prism_mesh(&strands, center)?;
+        let start = scene.albedo.len();
+        scene.add_strands("hair", &mesh, strands.points(), &[Vec3::splat(0.1)]);
+        // Per-vertex colour: the strand's root→tip ramp at the vertex's position along it.
+        let n = root_linear.len().min(tip_linear.len());
+        if n > 0 {
+            for (k, (&s, _)) in mesh.strand_ids().iter().zip(mesh.point_indices()).enumerate() {
+                let (r, t) = (root_linear[s as usize % n], tip_linear[s as usize % n]);
+                let a = scene.along[start + k];
+                let c = Vec3::from_array(r).lerp(Vec3::from_array(t), a);
+                scene.albedo[start + k] = c * strand_jitter(s as usize);
+            }
+        }
+    }
+    let (c, r) = scene.bounding_sphere().context("empty scene")?;
+    Ok((scene, c, r.max(1e-3)))
+}
+
+/// Shaded views of a scene at (azimuth, elevation) degrees, `size` pixels square.
+pub fn shaded_views(
+    scene: &Scene,
+    center: Vec3,
+    radius: f32,
+    views: &[(f32, f32)],
+    size: usize,
+) -> anyhow::Result<Vec<Image>> {
+    let topo = Topology::new(&scene.faces);
+    views
+        .iter()
+        .map(|&(az, el)| {
+            render_pass(scene, &topo, &view_camera(center, radius, az, el), Pass::Shaded, size)
+                .with_context(|| format!("rendering the view at azimuth {az}°"))
+        })
+        .collect()
 }
 
 fn prism_mesh(strands: &StrandSet, center: Vec3) -> anyhow::Result<StrandMesh> {

@@ -1,0 +1,321 @@
+//! Every weight, schedule and iteration count of a run, read from TOML
+//! (`strandhead generate --config FILE.toml`). Unknown keys are errors (a typo must not
+//! silently fall back to a default); missing keys take the defaults below, which are the
+//! paper's weights (DESIGN.md "Losses") and the iteration counts measured to fit the
+//! one-minute budget on 2 cores (docs/GENERATE.md).
+
+use serde::{Deserialize, Serialize};
+
+/// The whole configuration. `Config::default()` is the default run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub guides: GuidesConfig,
+    pub fit: FitStage,
+    pub optimise: OptimiseStage,
+    pub weights: LossWeights,
+    pub geometry: GeometryConfig,
+    pub colour: ColourConfig,
+    pub dense: DenseConfig,
+    pub checkpoint: CheckpointConfig,
+    pub output: OutputConfig,
+}
+
+/// Preview images (the CLI renders them; rendering every dense strand as prisms would cost
+/// more than the whole pipeline, so previews draw an evenly spread subset, thicker).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputConfig {
+    /// Side of each of preview.png's four views (pixels).
+    pub preview_size: usize,
+    /// Dense strands drawn in preview.png (at most).
+    pub preview_strands: usize,
+    /// Frames of turntable.gif (0: no turntable).
+    pub turntable_frames: usize,
+    /// Side of each turntable frame (pixels).
+    pub turntable_size: usize,
+    /// Dense strands drawn in turntable.gif (at most).
+    pub turntable_strands: usize,
+}
+
+impl Default for OutputConfig {
+    fn default() -> Self {
+        OutputConfig {
+            preview_size: 384,
+            preview_strands: 3000,
+            turntable_frames: 16,
+            turntable_size: 192,
+            turntable_strands: 1500,
+        }
+    }
+}
+
+/// Guide strands of the initial groom (paper: N_s = 3000, N_p = 100).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GuidesConfig {
+    /// Number of guide strands.
+    pub strands: usize,
+}
+
+/// Hair initialisation: fitting the neural scalp texture to the library groom.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FitStage {
+    /// Latent map side length (texels).
+    pub resolution: usize,
+    /// Smoothness weight of the least-squares map initialisation from encoder latents.
+    pub init_smoothness: f64,
+    /// Adam steps of L_fit after the initialisation (0: keep the solved map).
+    pub steps: usize,
+    /// Adam learning rate of the fit.
+    pub lr: f64,
+}
+
+/// Hair geometry optimisation: Adam on the latent map under the losses.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OptimiseStage {
+    /// Adam steps (paper: 5000 with SDS; the prior mode needs far fewer).
+    pub iterations: usize,
+    /// Adam learning rate on the latent map.
+    pub lr: f64,
+    /// Learning-rate drops: `[fraction of iterations, factor]`, applied cumulatively.
+    pub lr_drops: Vec<(f64, f64)>,
+    /// Adam β1, β2, ε.
+    pub beta1: f64,
+    pub beta2: f64,
+    pub eps: f64,
+    /// Record the loss terms every this many steps in `loss_curve` (the first and last
+    /// step are always recorded).
+    pub log_every: usize,
+}
+
+/// Loss weights λ (paper supplement).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LossWeights {
+    pub ori: f64,
+    pub cur: f64,
+    pub bbox: f64,
+    pub face: f64,
+    pub colli: f64,
+    /// Scale applied to the guidance hook's gradient (λ_SDS^normal = 1e-3 in the paper;
+    /// 1 means the hook's gradient is used as it comes).
+    pub guidance: f64,
+}
+
+/// Geometric constants of the losses.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GeometryConfig {
+    /// L_colli penalises points closer than this to the head surface (metres).
+    pub collision_margin_m: f32,
+    /// L_face penalises points closer than this to the face volume (metres).
+    pub face_margin_m: f32,
+    /// The bounding box is the initial hair's bounds enlarged by this fraction (paper ≈ 0.11).
+    pub bbox_enlarge: f32,
+    /// After decoding, push every point that is still inside the head (or, without a
+    /// fringe, inside the face volume) out along the SDF gradient. Off leaves the decoder
+    /// output untouched.
+    pub project_out: bool,
+}
+
+/// Strand colour model (see [`crate::colour`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ColourConfig {
+    /// Standard deviation of the per-strand melanin offset.
+    pub melanin_sigma: f32,
+    /// Standard deviation of the per-strand redness offset.
+    pub redness_sigma: f32,
+    /// Melanin added at the root relative to the tip (roots are darker; tips are
+    /// sun-bleached).
+    pub root_to_tip_melanin: f32,
+    /// Grey hair is a mix of pigmented and unpigmented (white) strands: for grey, silver,
+    /// white and "salt and pepper" colours, mix the two (the white share follows the
+    /// colour's lightness); off makes greys one uniform colour.
+    pub grey_mix: bool,
+}
+
+/// Dense hair interpolated from the optimised guides.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DenseConfig {
+    /// Number of dense strands.
+    pub strands: usize,
+}
+
+/// Checkpoints for `--resume`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CheckpointConfig {
+    /// Save the optimiser state every this many iterations (0: only after the fit).
+    pub every: usize,
+}
+
+impl Default for GuidesConfig {
+    fn default() -> Self {
+        GuidesConfig { strands: 3000 }
+    }
+}
+impl Default for FitStage {
+    fn default() -> Self {
+        FitStage { resolution: 128, init_smoothness: 0.01, steps: 0, lr: 0.01 }
+    }
+}
+impl Default for OptimiseStage {
+    fn default() -> Self {
+        OptimiseStage {
+            iterations: 40,
+            lr: 0.01,
+            lr_drops: vec![(0.7, 0.3)],
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            log_every: 5,
+        }
+    }
+}
+impl Default for LossWeights {
+    fn default() -> Self {
+        LossWeights { ori: 1e4, cur: 1e4, bbox: 1e3, face: 1e3, colli: 1e3, guidance: 1e-3 }
+    }
+}
+impl Default for GeometryConfig {
+    fn default() -> Self {
+        GeometryConfig { collision_margin_m: 0.001, face_margin_m: 0.002, bbox_enlarge: 0.11, project_out: true }
+    }
+}
+impl Default for ColourConfig {
+    fn default() -> Self {
+        ColourConfig { melanin_sigma: 0.035, redness_sigma: 0.04, root_to_tip_melanin: 0.08, grey_mix: true }
+    }
+}
+impl Default for DenseConfig {
+    fn default() -> Self {
+        DenseConfig { strands: 10_000 }
+    }
+}
+impl Default for CheckpointConfig {
+    fn default() -> Self {
+        CheckpointConfig { every: 10 }
+    }
+}
+
+/// Largest guide count a run accepts (the library and the codec handle more, but the
+/// optimiser's memory grows with it: ≈ 2 kB per strand per tensor).
+pub const MAX_GUIDES: usize = 100_000;
+/// Largest dense count.
+pub const MAX_DENSE: usize = 2_000_000;
+/// Largest latent map side.
+pub const MAX_RESOLUTION: usize = 1024;
+/// Largest iteration count of either stage.
+pub const MAX_ITERATIONS: usize = 1_000_000;
+
+impl Config {
+    /// Parses TOML; `name` appears in errors.
+    pub fn from_toml(text: &str, name: &str) -> Result<Config, crate::PipelineError> {
+        let c: Config =
+            toml::from_str(text).map_err(|e| crate::PipelineError::Config(format!("{name}: {}", e.message())))?;
+        c.validate().map_err(|e| crate::PipelineError::Config(format!("{name}: {e}")))?;
+        Ok(c)
+    }
+
+    /// The configuration as TOML (what a run writes next to its outputs).
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("the config serialises")
+    }
+
+    /// Checks every value; the message names the key.
+    pub fn validate(&self) -> Result<(), String> {
+        let g = self.guides.strands;
+        if g == 0 || g > MAX_GUIDES {
+            return Err(format!("guides.strands = {g}: use 1..={MAX_GUIDES}"));
+        }
+        let d = self.dense.strands;
+        if d == 0 || d > MAX_DENSE {
+            return Err(format!("dense.strands = {d}: use 1..={MAX_DENSE}"));
+        }
+        let r = self.fit.resolution;
+        if !(2..=MAX_RESOLUTION).contains(&r) {
+            return Err(format!("fit.resolution = {r}: use 2..={MAX_RESOLUTION}"));
+        }
+        if self.fit.steps > MAX_ITERATIONS || self.optimise.iterations > MAX_ITERATIONS {
+            return Err(format!("fit.steps / optimise.iterations: at most {MAX_ITERATIONS}"));
+        }
+        let pos = |v: f64, k: &str| -> Result<(), String> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{k} = {v}: must be positive and finite"))
+            }
+        };
+        let nonneg = |v: f64, k: &str| -> Result<(), String> {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{k} = {v}: must be ≥ 0 and finite"))
+            }
+        };
+        pos(self.fit.init_smoothness, "fit.init_smoothness")?;
+        pos(self.fit.lr, "fit.lr")?;
+        pos(self.optimise.lr, "optimise.lr")?;
+        pos(self.optimise.eps, "optimise.eps")?;
+        for (b, k) in [(self.optimise.beta1, "optimise.beta1"), (self.optimise.beta2, "optimise.beta2")] {
+            if !(0.0..1.0).contains(&b) {
+                return Err(format!("{k} = {b}: must be in [0, 1)"));
+            }
+        }
+        for (i, &(f, k)) in self.optimise.lr_drops.iter().enumerate() {
+            if !((0.0..=1.0).contains(&f) && k.is_finite() && k > 0.0) {
+                return Err(format!("optimise.lr_drops[{i}] = [{f}, {k}]: fraction in [0, 1], factor > 0"));
+            }
+        }
+        let w = &self.weights;
+        for (v, k) in [
+            (w.ori, "weights.ori"),
+            (w.cur, "weights.cur"),
+            (w.bbox, "weights.bbox"),
+            (w.face, "weights.face"),
+            (w.colli, "weights.colli"),
+            (w.guidance, "weights.guidance"),
+        ] {
+            nonneg(v, k)?;
+        }
+        let geo = &self.geometry;
+        for (v, k) in [
+            (geo.collision_margin_m, "geometry.collision_margin_m"),
+            (geo.face_margin_m, "geometry.face_margin_m"),
+            (geo.bbox_enlarge, "geometry.bbox_enlarge"),
+        ] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return Err(format!("{k} = {v}: must be in [0, 1]"));
+            }
+        }
+        let out = &self.output;
+        if !(16..=2048).contains(&out.preview_size) || !(16..=1024).contains(&out.turntable_size) {
+            return Err("output.preview_size in 16..=2048, output.turntable_size in 16..=1024".into());
+        }
+        if out.turntable_frames > 360 || out.preview_strands == 0 || out.turntable_strands == 0 {
+            return Err("output.turntable_frames ≤ 360; output.*_strands ≥ 1".into());
+        }
+        let c = &self.colour;
+        for (v, k) in [
+            (c.melanin_sigma, "colour.melanin_sigma"),
+            (c.redness_sigma, "colour.redness_sigma"),
+            (c.root_to_tip_melanin, "colour.root_to_tip_melanin"),
+        ] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return Err(format!("{k} = {v}: must be in [0, 1]"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Learning rate of optimisation step `step` of `steps`.
+    pub fn lr_at(&self, step: usize, steps: usize) -> f64 {
+        let f = step as f64 / steps.max(1) as f64;
+        self.optimise.lr_drops.iter().filter(|(at, _)| f >= *at).fold(self.optimise.lr, |lr, (_, k)| lr * k)
+    }
+}

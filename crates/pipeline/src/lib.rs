@@ -1,0 +1,37 @@
+//! strandhead-pipeline: the StrandHead generation pipeline (paper Fig. 2) as a library.
+//! It owns the staged run — prompt → spec → parametric head → library groom → neural
+//! scalp texture fit → optimisation of the texture under the paper's losses (L_ori, L_cur,
+//! L_bbox, L_face, L_colli, from `strandhead-loss`) plus an optional [`GuidanceHook`] →
+//! decoded guides → dense hair → strand colour ([`colour`]) — its TOML [`Config`], the
+//! [`Report`] with metrics and loss curve, and [`Checkpoint`]s for resuming.
+//!
+//! It must not know about files other than its own checkpoint bytes, the command line,
+//! terminals, rendering or diffusion models: callers write the outputs, show progress
+//! ([`Progress`]) and plug guidance in through the hook.
+//!
+//! ```no_run
+//! use strandhead_pipeline::{generate, Config, Hooks, Request};
+//! let assets = strandhead_head::Assets::locate_or_fetch(None)?;
+//! let req = Request { prompt: "A man with short curly black hair", seed: 0, config: Config::default(), assets: &assets, codec: None };
+//! let out = generate(req, Hooks::default())?;
+//! println!("CS_ori {:.3}", out.report.metrics.cs_ori);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+pub mod checkpoint;
+pub mod colour;
+pub mod config;
+mod error;
+mod guidance;
+pub mod metrics;
+mod progress;
+mod run;
+
+pub use checkpoint::Checkpoint;
+pub use colour::{ColourModel, StrandColour};
+pub use config::Config;
+pub use error::PipelineError;
+pub use guidance::GuidanceHook;
+pub use metrics::{Acceptance, Metrics};
+pub use progress::{Progress, Silent};
+pub use run::{generate, project_out, FitSummary, Generated, Hooks, LossRecord, Report, Request, POINTS};
