@@ -145,6 +145,11 @@ impl ColourModel {
                     )
                 };
                 let dye = (1.0 + 0.1 * g3).max(0.0);
+                if white {
+                    // No pigment to darken the root or to bleach at the tip.
+                    let c = self.colour(m, r, dye);
+                    return StrandColour { root: c, tip: c };
+                }
                 let half = 0.5 * self.cfg.root_to_tip_melanin;
                 StrandColour {
                     root: self.colour((m + half).min(0.995), r, dye),

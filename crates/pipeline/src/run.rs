@@ -179,6 +179,14 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
     cfg.validate().map_err(PipelineError::Config)?;
     let key = run_key(req.prompt, req.seed, &cfg.to_toml());
     let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+    if let Some(ck) = &resume {
+        if ck.key != key {
+            return Err(PipelineError::Checkpoint(
+                "the checkpoint belongs to a different run (prompt, seed or config changed); run without --resume"
+                    .into(),
+            ));
+        }
+    }
     let mut st = Stages { progress, timings: BTreeMap::new(), current: None };
 
     st.start("spec", 0);
@@ -249,12 +257,6 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
     let res = cfg.fit.resolution;
     let (fit_map, mut adam_m, mut adam_v, mut curve, start_step, fit_summary, resumed_map) = match resume {
         Some(ck) => {
-            if ck.key != key {
-                return Err(PipelineError::Checkpoint(
-                    "the checkpoint belongs to a different run (prompt, seed or config changed); run without --resume"
-                        .into(),
-                ));
-            }
             if ck.resolution != res || ck.channels != codec.latent_dim() || ck.step > cfg.optimise.iterations {
                 return Err(PipelineError::Checkpoint("checkpoint shape or step does not fit this config".into()));
             }

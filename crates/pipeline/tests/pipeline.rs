@@ -1,0 +1,190 @@
+//! End-to-end pipeline runs on the real head assets, kept small (few guides, few steps) so
+//! the crate's tests stay well under a minute.
+
+use glam::Vec3;
+use std::cell::RefCell;
+use std::rc::Rc;
+use strandhead_geom::StrandSet;
+use strandhead_pipeline::{generate, Checkpoint, Config, GuidanceHook, Hooks, PipelineError, Progress, Request};
+
+fn small_config() -> Config {
+    let mut c = Config::default();
+    c.guides.strands = 200;
+    c.dense.strands = 400;
+    c.fit.resolution = 32;
+    c.optimise.iterations = 6;
+    c.optimise.log_every = 1;
+    c.checkpoint.every = 2;
+    c
+}
+
+fn assets() -> strandhead_head::Assets {
+    strandhead_head::Assets::locate_or_fetch(None).expect("head assets (run `strandhead assets fetch` once)")
+}
+
+/// The bytes `hair.data` would hold.
+fn bytes(s: &StrandSet) -> Vec<u8> {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("h.data");
+    strandhead_io::write_strands(&p, s).unwrap();
+    std::fs::read(p).unwrap()
+}
+
+const PROMPT: &str = "A woman with long wavy chestnut brown hair";
+
+#[derive(Default)]
+struct Recorder(Vec<String>);
+impl Progress for Recorder {
+    fn start(&mut self, stage: &str, _: usize) {
+        self.0.push(stage.to_string());
+    }
+    fn step(&mut self, _: usize, _: &str) {}
+    fn finish(&mut self, _: &str, _: f64) {}
+}
+
+#[test]
+fn same_seed_same_bytes_and_resume_matches_an_uninterrupted_run() {
+    let assets = assets();
+    let saved: Rc<RefCell<Vec<Checkpoint>>> = Rc::default();
+    let s2 = saved.clone();
+    let mut rec = Recorder::default();
+    let a = generate(
+        Request { prompt: PROMPT, seed: 3, config: small_config(), assets: &assets, codec: None },
+        Hooks {
+            checkpoint: Some(Box::new(move |c: &Checkpoint| {
+                s2.borrow_mut().push(c.clone());
+                Ok(())
+            })),
+            progress: Some(&mut rec),
+            ..Hooks::default()
+        },
+    )
+    .unwrap();
+    // Stages in order; every one timed.
+    assert_eq!(rec.0, ["spec", "head", "groom", "fit", "optimise", "decode", "dense", "colour"]);
+    for s in &rec.0 {
+        assert!(a.report.timings_s.contains_key(s), "no timing for {s}");
+    }
+    let r = &a.report;
+    assert_eq!(r.metrics.strands, 200);
+    assert_eq!(r.metrics.points_per_strand, 100);
+    assert_eq!(r.loss_curve.len(), 6);
+    assert_eq!(a.dense.as_ref().unwrap().strands.num_strands(), 400);
+    assert_eq!(a.colours.len(), 400);
+    // Roots never move: the decoder starts every strand at its root.
+    for i in 0..200 {
+        assert_eq!(a.guides.strands.root(i), a.library.strands.root(i));
+    }
+    // Checkpoints after the fit and every 2 steps (not after the last).
+    let steps: Vec<usize> = saved.borrow().iter().map(|c| c.step).collect();
+    assert_eq!(steps, [0, 2, 4]);
+
+    let b = generate(
+        Request { prompt: PROMPT, seed: 3, config: small_config(), assets: &assets, codec: None },
+        Hooks::default(),
+    )
+    .unwrap();
+    assert_eq!(bytes(&a.guides.strands), bytes(&b.guides.strands), "guides differ between identical runs");
+    assert_eq!(bytes(&a.dense.as_ref().unwrap().strands), bytes(&b.dense.as_ref().unwrap().strands));
+    assert_eq!(a.report.metrics, b.report.metrics);
+    assert_eq!(a.report.loss_curve, b.report.loss_curve);
+
+    // Resume from the step-2 checkpoint (through its byte form) → the same bytes.
+    let ck = saved.borrow()[1].clone();
+    let ck = Checkpoint::from_bytes(&ck.to_bytes().unwrap(), "test").unwrap();
+    let c = generate(
+        Request { prompt: PROMPT, seed: 3, config: small_config(), assets: &assets, codec: None },
+        Hooks { resume: Some(ck), ..Hooks::default() },
+    )
+    .unwrap();
+    assert_eq!(bytes(&a.guides.strands), bytes(&c.guides.strands), "resumed run differs");
+    assert_eq!(a.report.metrics, c.report.metrics);
+    assert_eq!(a.report.init_metrics, c.report.init_metrics);
+    assert_eq!(a.report.loss_curve, c.report.loss_curve);
+}
+
+#[test]
+fn a_checkpoint_of_another_run_is_refused_before_any_work() {
+    let assets = assets();
+    let ck = Checkpoint {
+        key: "0000000000000000".into(),
+        step: 1,
+        resolution: 2,
+        channels: 1,
+        map: vec![0.0; 4],
+        fit_map: vec![0.0; 4],
+        adam_m: vec![0.0; 4],
+        adam_v: vec![0.0; 4],
+        curve: Vec::new(),
+        fit_json: "null".into(),
+    };
+    let t = std::time::Instant::now();
+    let e = generate(
+        Request { prompt: PROMPT, seed: 3, config: small_config(), assets: &assets, codec: None },
+        Hooks { resume: Some(ck), ..Hooks::default() },
+    );
+    assert!(matches!(e, Err(PipelineError::Checkpoint(_))));
+    assert!(t.elapsed().as_secs_f64() < 1.0, "the key check must come before the head build");
+}
+
+/// A hook that pulls every point towards +x and counts its calls.
+struct PullX {
+    calls: Rc<RefCell<Vec<(usize, usize)>>>,
+}
+impl GuidanceHook for PullX {
+    fn add_gradients(&mut self, step: usize, steps: usize, g: &StrandSet, grad: &mut [Vec3]) -> anyhow::Result<f64> {
+        assert_eq!(grad.len(), g.num_points());
+        self.calls.borrow_mut().push((step, steps));
+        let mut l = 0.0;
+        for (p, d) in g.points().iter().zip(grad.iter_mut()) {
+            l -= p.x as f64;
+            *d -= Vec3::X;
+        }
+        Ok(l)
+    }
+    fn name(&self) -> String {
+        "pull-x".into()
+    }
+}
+
+#[test]
+fn guidance_hook_is_called_every_step_and_moves_the_hair() {
+    let assets = assets();
+    let calls: Rc<RefCell<Vec<(usize, usize)>>> = Rc::default();
+    let mut cfg = small_config();
+    cfg.weights.guidance = 1e4;
+    cfg.geometry.project_out = false;
+    let with = generate(
+        Request { prompt: PROMPT, seed: 1, config: cfg.clone(), assets: &assets, codec: None },
+        Hooks { guidance: Some(Box::new(PullX { calls: calls.clone() })), ..Hooks::default() },
+    )
+    .unwrap();
+    assert_eq!(*calls.borrow(), (0..6).map(|s| (s, 6)).collect::<Vec<_>>());
+    assert_eq!(with.report.guidance, "pull-x");
+    assert!(with.report.loss_curve.iter().all(|r| r.guidance != 0.0));
+    let without =
+        generate(Request { prompt: PROMPT, seed: 1, config: cfg, assets: &assets, codec: None }, Hooks::default())
+            .unwrap();
+    assert_eq!(without.report.guidance, "prior");
+    let mean_x = |s: &StrandSet| s.points().iter().map(|p| p.x as f64).sum::<f64>() / s.num_points() as f64;
+    assert!(
+        mean_x(&with.guides.strands) > mean_x(&without.guides.strands) + 1e-4,
+        "{} vs {}",
+        mean_x(&with.guides.strands),
+        mean_x(&without.guides.strands)
+    );
+}
+
+#[test]
+fn bald_prompt_gives_no_hair_and_no_error() {
+    let assets = assets();
+    let g = generate(
+        Request { prompt: "A bald man", seed: 0, config: small_config(), assets: &assets, codec: None },
+        Hooks::default(),
+    )
+    .unwrap();
+    assert_eq!(g.guides.strands.num_strands(), 0);
+    assert!(g.dense.is_none());
+    assert_eq!(g.report.metrics.strands, 0);
+    assert!(g.report.acceptance.all());
+}
