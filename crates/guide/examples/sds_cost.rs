@@ -4,7 +4,7 @@
 //! random HumanNorm-layout models: loading, one SDS query per pass at 32², and one full
 //! `HairGeometrySds::add_gradients` step; plus the render + backward part alone at 512² with
 //! 3000 guides × 100 points (the paper's sizes) under an analytic image loss.
-//! With `--full` it also builds randomly initialised full-size SD 1.5 networks in memory and
+//! With `--full` (or `--unet` / `--vae` for one part) it also builds randomly initialised full-size SD 1.5 networks in memory and
 //! times the two expensive parts of an SDS query at 512²: the UNet forward (batch 2 for CFG)
 //! and the VAE encoder forward + backward.
 
@@ -42,7 +42,9 @@ fn ms(t: Instant) -> f64 {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let full = std::env::args().any(|a| a == "--full");
+    let args: Vec<String> = std::env::args().collect();
+    let has = |f: &str| args.iter().any(|a| a == f);
+    let (unet_part, vae_part) = (has("--full") || has("--unet"), has("--full") || has("--vae"));
     let threads = rayon::current_num_threads();
     println!("threads: {threads}");
     let dir = tempfile::tempdir()?;
@@ -96,8 +98,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     println!("render + backward only (3000 × 100 guides, 512², normal + depth): best of 3 {best:.0} ms");
 
-    if full {
-        let dev = Device::Cpu;
+    let dev = Device::Cpu;
+    if unet_part {
         let block = |c, x| BlockConfig { out_channels: c, use_cross_attn: x, attention_head_dim: 8 };
         let cfg = UNet2DConditionModelConfig {
             blocks: vec![block(320, Some(1)), block(640, Some(1)), block(1280, Some(1)), block(1280, None)],
@@ -121,8 +123,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let y = unet.forward(&x, 500.0, &text)?;
         let _ = y.sum_all()?.to_scalar::<f32>()?;
         println!("SD 1.5 UNet forward, batch 2, 64×64 latents: {:.0} ms", ms(t));
-        drop(unet);
-        drop(vm);
+    }
+    if vae_part {
         let vae_spec = VaeSpec {
             config: candle_transformers::models::stable_diffusion::vae::AutoEncoderKLConfig {
                 block_out_channels: vec![128, 256, 512, 512],

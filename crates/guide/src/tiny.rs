@@ -290,12 +290,32 @@ pub fn write_tiny_controlnet(folder: &Path, opts: &TinyOptions) -> Result<(), Gu
     save_varmap(&vm, &folder.join(weight_name(opts.fp16, "diffusion_pytorch_model")), opts.seed ^ 4, opts.fp16, &zero)
 }
 
-/// Writes all four HumanNorm folders under `dir` (created if needed; existing files with the
-/// same names are overwritten). Each model folder gets its own seed.
+/// Writes all four HumanNorm folders under `dir`, atomically: everything is written to a
+/// sibling temporary folder that is renamed to `dir` at the end. `dir` must not exist or be
+/// an empty folder. Each model folder gets its own seed.
 pub fn write_tiny_weights(dir: &Path, opts: &TinyOptions) -> Result<(), GuideError> {
-    for (i, name) in [NORMAL_ADAPTED, DEPTH_ADAPTED, NORMAL_ALIGNED].iter().enumerate() {
-        let o = TinyOptions { seed: opts.seed.wrapping_add(100 * (i as u64 + 1)), ..*opts };
-        write_tiny_sd(&dir.join(name), &o)?;
+    if dir.exists() {
+        let empty = std::fs::read_dir(dir).map_err(|e| GuideError::malformed(dir, e.to_string()))?.next().is_none();
+        if !dir.is_dir() || !empty {
+            return Err(GuideError::malformed(dir, "exists and is not an empty folder; refusing to overwrite"));
+        }
     }
-    write_tiny_controlnet(&dir.join(CONTROLNET_NORMAL), opts)
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "weights".into());
+    let tmp = dir.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+    let result = (|| {
+        for (i, model) in [NORMAL_ADAPTED, DEPTH_ADAPTED, NORMAL_ALIGNED].iter().enumerate() {
+            let o = TinyOptions { seed: opts.seed.wrapping_add(100 * (i as u64 + 1)), ..*opts };
+            write_tiny_sd(&tmp.join(model), &o)?;
+        }
+        write_tiny_controlnet(&tmp.join(CONTROLNET_NORMAL), opts)?;
+        if dir.exists() {
+            std::fs::remove_dir(dir).map_err(|e| GuideError::malformed(dir, e.to_string()))?;
+        }
+        std::fs::rename(&tmp, dir)
+            .map_err(|e| GuideError::malformed(dir, format!("rename from {}: {e}", tmp.display())))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+    result
 }

@@ -370,3 +370,24 @@ fn broken_folders_fail_with_errors_naming_file_and_tensor() {
     let e = load_err(&dir).to_string();
     assert!(e.contains("cross_attention_dim"), "{e}");
 }
+
+#[test]
+fn tiny_weights_are_reproducible_and_never_overwrite() {
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    write_tiny_weights(&a.path().join("w"), &TinyOptions::default()).unwrap();
+    write_tiny_weights(&b.path().join("w"), &TinyOptions::default()).unwrap();
+    for f in ["unet/diffusion_pytorch_model.safetensors", "text_encoder/model.safetensors", "tokenizer/vocab.json"] {
+        let read = |d: &Path| std::fs::read(d.join("w").join(NORMAL_ADAPTED).join(f)).unwrap();
+        assert!(read(a.path()) == read(b.path()), "{f} differs between runs with the same seed");
+    }
+    // The two geometry models get different seeds.
+    let unet =
+        |m: &str| std::fs::read(a.path().join("w").join(m).join("unet/diffusion_pytorch_model.safetensors")).unwrap();
+    assert!(unet(NORMAL_ADAPTED) != unet(DEPTH_ADAPTED));
+    // A non-empty destination is refused and left alone; no temporary folder stays behind.
+    let e = write_tiny_weights(&a.path().join("w"), &TinyOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("refusing"), "{e}");
+    let names: Vec<_> = std::fs::read_dir(a.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+}
