@@ -28,6 +28,7 @@ pub mod face_volume;
 pub mod mhdata;
 pub mod regions;
 pub mod scalp;
+pub mod sdf_grid;
 mod topo;
 
 pub use assets::Assets;
@@ -205,6 +206,18 @@ pub fn skin_color(spec: &HeadSpec) -> [f32; 3] {
     out
 }
 
+/// Grid options of the head SDF: 5 cm margin, exact band of two cells, closest-triangle
+/// propagation to 3 cm (hair layers and collision pushes stay within about 2.5 cm).
+pub fn head_grid_options(resolution: usize) -> sdf_grid::GridOptions {
+    sdf_grid::GridOptions { resolution, margin: SDF_MARGIN, band_cells: 2.0, propagate: 0.03 }
+}
+
+/// Grid options of the face-volume SDF: 3 cm margin, propagation to 1.5 cm (the face push
+/// only needs the distance a few millimetres out).
+pub fn face_grid_options(resolution: usize) -> sdf_grid::GridOptions {
+    sdf_grid::GridOptions { resolution, margin: 0.03, band_cells: 2.0, propagate: 0.015 }
+}
+
 /// Knobs of [`Head::build_with`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BuildOptions {
@@ -350,20 +363,13 @@ impl Head {
 
         lap("face volume");
         let exact_sdf = MeshSdf::try_new(&mesh).map_err(|e| HeadError::Mesh(e.to_string()))?;
-        let (lo, hi) = mesh.bounds().ok_or_else(|| HeadError::Mesh("empty head".into()))?;
-        let sdf = SdfGrid::from_sdf(
-            &exact_sdf,
-            lo - Vec3::splat(SDF_MARGIN),
-            hi + Vec3::splat(SDF_MARGIN),
-            opts.sdf_resolution,
-            strandhead_geom::sdf::DEFAULT_EXACT_BAND,
-        )
-        .map_err(|e| HeadError::Mesh(e.to_string()))?;
-        lap("head sdf grid");
-        let face_sdf = SdfGrid::try_from_mesh(&face_volume, opts.sdf_resolution, 0.03)
-            .map_err(|e| HeadError::Mesh(e.to_string()))?;
-
-        lap("face sdf grid");
+        let (sdf, face_sdf) = rayon::join(
+            || sdf_grid::from_mesh(&mesh, &head_grid_options(opts.sdf_resolution)),
+            || sdf_grid::from_mesh(&face_volume, &face_grid_options(opts.sdf_resolution)),
+        );
+        let sdf = sdf.map_err(|e| HeadError::Mesh(format!("head SDF grid: {e}")))?;
+        let face_sdf = face_sdf.map_err(|e| HeadError::Mesh(format!("face-volume SDF grid: {e}")))?;
+        lap("sdf grids");
         Ok(Head {
             mesh,
             eyes,
