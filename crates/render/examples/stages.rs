@@ -1,5 +1,6 @@
 //! Times each stage of the normal pass on the benchmark scene (head + 3000 prism strands at
-//! 512²): `cargo run --release -p strandhead-render --example stages`.
+//! 512²): `cargo run --release -p strandhead-render --example stages`. The head is the
+//! default MakeHuman head when the assets are available, else the ellipsoid stand-in.
 
 use std::time::Instant;
 use strandhead_geom::prism::{self, PrismConfig, Radius};
@@ -31,10 +32,35 @@ fn time<T>(name: &str, runs: usize, mut f: impl FnMut() -> T) -> T {
     v
 }
 
+/// The default head built from the MakeHuman assets when they can be found (or fetched),
+/// else the ellipsoid stand-in; with the ellipsoid the synthetic groom is rooted on (the
+/// upper cranium's box for the real head).
+fn bench_head() -> (strandhead_geom::TriMesh, glam::Vec3, glam::Vec3) {
+    use strandhead_head::{Assets, Head};
+    let real = Assets::locate_or_fetch(None)
+        .map_err(|e| e.to_string())
+        .and_then(|a| Head::build(&strandhead_spec::head_words::HeadSpec::default(), &a).map_err(|e| e.to_string()));
+    match real {
+        Ok(head) => {
+            let (_, hi) = head.mesh.bounds().unwrap();
+            let upper: Vec<glam::Vec3> = head.mesh.positions.iter().copied().filter(|p| p.y > hi.y - 0.12).collect();
+            let (lo_u, hi_u) = upper.iter().fold((upper[0], upper[0]), |(l, h), p| (l.min(*p), h.max(*p)));
+            let r = glam::Vec3::new(0.5 * (hi_u.x - lo_u.x), 0.115, 0.5 * (hi_u.z - lo_u.z));
+            let c = glam::Vec3::new(0.5 * (lo_u.x + hi_u.x), hi.y - r.y, 0.5 * (lo_u.z + hi_u.z));
+            println!("head: MakeHuman default head, {} triangles", head.mesh.faces.len());
+            (head.mesh, c, r)
+        }
+        Err(e) => {
+            println!("head: ellipsoid stand-in (no MakeHuman head: {e})");
+            let head = shapes::standin_head();
+            let (lo, hi) = head.bounds().unwrap();
+            (head, 0.5 * (lo + hi), 0.5 * (hi - lo))
+        }
+    }
+}
+
 fn main() {
-    let head = shapes::standin_head();
-    let (lo, hi) = head.bounds().unwrap();
-    let (c, r) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+    let (head, c, r) = bench_head();
     let groom = shapes::groom_on_ellipsoid(c, r, 3000, 100, 1);
     let mesh = prism::prismatize(&groom, Radius::Uniform(0.0019), &PrismConfig { sides: 4, center: c }).unwrap();
     let mut positions = head.positions.clone();
