@@ -59,7 +59,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         cells.push((style.name().to_string(), render_views(&scene, view_w, view_h)));
     }
-    let sheet = contact_sheet(&cells, 3);
+    let columns: usize = std::env::var("COLS").ok().and_then(|s| s.parse().ok()).unwrap_or(3);
+    let sheet = contact_sheet(&cells, columns.max(1));
     let file = std::io::BufWriter::new(std::fs::File::create(&out)?);
     let enc = image::codecs::png::PngEncoder::new_with_quality(
         file,

@@ -228,10 +228,16 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
     // scaled by their length, so every strand of a clump turns the same angle per point
     // (curvature is scale-free) and neighbours stay in phase.
     let phase_field = SmoothNoise::new(opt.seed ^ 0xc0e1, 0.12);
+    // Coils in step over a whole side of the head read as rings (the same phase at the same
+    // distance from the root): the afro's ball gets a phase field that turns faster, still
+    // gentle between neighbouring roots (CS_ori).
+    let phase_amp = std::f32::consts::PI * if params.envelope.is_some() { 0.6 } else { 0.5 };
+    // And each coil a little more of its own phase.
+    let phase_jitter = if params.envelope.is_some() { 0.2 } else { 0.12 };
     let radius_field = SmoothNoise::new(opt.seed ^ 0xd1a, 0.06);
     let curl_len = |i: usize| match params.cut {
-        Cut::Length => Some(lengths[i]),
-        Cut::Plane { .. } => None,
+        Cut::Length if params.envelope.is_none() => Some(lengths[i]),
+        _ => None,
     };
     let scale_len = |i: usize| curl_len(i).unwrap_or_else(|| polyline_length(&clumped[i])).max(1e-4);
     let clump_curl: Vec<CurlParams> = (0..n_clumps)
@@ -243,10 +249,10 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
             let mut cp = CurlParams {
                 radius: params.curl_radius * (1.0 + 0.12 * radius_field.at(rt.position)),
                 roundness: params.curl_roundness,
-                phase: 0.5 * std::f32::consts::PI * phase_field.at(rt.position),
+                phase: phase_amp * phase_field.at(rt.position),
                 omega: 0.0,
             };
-            cp.omega = solve_omega(&clumped[c], &mut cp, curl_len(c), opt.points, target);
+            cp.omega = solve_omega(&clumped[c], &mut cp, curl_len(c), opt.points, target, params.coil);
             cp
         })
         .collect();
@@ -259,7 +265,7 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
             cp.radius *= scale;
             cp.omega /= scale;
             let mut rng = strand_rng(opt.seed, i, 0xc8);
-            cp.phase += rng.gen_range(-0.12..0.12);
+            cp.phase += rng.gen_range(-phase_jitter..phase_jitter);
             let curled = apply_curl(&clumped[i], &cp, curl_len(i));
             let mut out = Vec::with_capacity(opt.points);
             resample_polyline_into(&curled, opt.points, &mut out);
@@ -268,11 +274,70 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
         })
         .collect();
 
+    let mut strands_pts = strands_pts;
+    if params.lies_on_head() {
+        comb_flyaways(&grower, &mut strands_pts, &roots);
+    }
+
     let mut strands = StrandSet::with_capacity(n, n * opt.points);
     for s in &strands_pts {
         strands.push_strand(s);
     }
     Ok(Guides { strands, roots, clump, params })
+}
+
+/// A guide standing out from the head more than this beyond the median of its neighbours
+/// is a flyaway (metres).
+pub const FLYAWAY_MARGIN: f32 = 0.005;
+
+/// Combs out flyaways: a strand that stands out from the head (its largest SDF value)
+/// more than [`FLYAWAY_MARGIN`] beyond the median of its Delaunay neighbours in scalp UV is
+/// what the eye catches as a tuft poking out of the hair (a curl that looped up, a quiff
+/// strand that stood on end); it takes the mean root-relative shape of its neighbours that
+/// are not flyaways themselves, then is pushed out of the head again; rounds repeat (up to twelve) while combing one
+/// reveals another.
+fn comb_flyaways(grower: &Grower, strands: &mut [Vec<Vec3>], roots: &[Root]) {
+    let uv: Vec<_> = roots.iter().map(|r| r.uv).collect();
+    let positions: Vec<Vec3> = roots.iter().map(|r| r.position).collect();
+    let pairs = crate::metrics::local_pairs(&positions, &crate::metrics::delaunay_pairs(&uv));
+    let mut nbrs: Vec<Vec<usize>> = vec![Vec::new(); strands.len()];
+    for &(a, b) in &pairs {
+        nbrs[a].push(b);
+        nbrs[b].push(a);
+    }
+    for _ in 0..12 {
+        let standoff: Vec<f32> =
+            strands.par_iter().map(|s| s.iter().map(|p| grower.head.head_sdf(*p).0).fold(0.0f32, f32::max)).collect();
+        let stray = crate::metrics::stray_strands(&standoff, &pairs, FLYAWAY_MARGIN);
+        if stray.is_empty() {
+            break;
+        }
+        let mut is_stray = vec![false; strands.len()];
+        for &i in &stray {
+            is_stray[i] = true;
+        }
+        let combed: Vec<(usize, Vec<Vec3>)> = stray
+            .par_iter()
+            .filter_map(|&i| {
+                let mut good: Vec<usize> = nbrs[i].iter().copied().filter(|&k| !is_stray[k]).collect();
+                if good.is_empty() {
+                    good.clone_from(&nbrs[i]);
+                }
+                if good.is_empty() {
+                    return None;
+                }
+                let w = 1.0 / good.len() as f32;
+                let mut line: Vec<Vec3> = (0..strands[i].len())
+                    .map(|j| roots[i].position + good.iter().map(|&k| strands[k][j] - strands[k][0]).sum::<Vec3>() * w)
+                    .collect();
+                grower.clean(&mut line, &roots[i]);
+                Some((i, line))
+            })
+            .collect();
+        for (i, line) in combed {
+            strands[i] = line;
+        }
+    }
 }
 
 /// Root density (0..1) of a style at `p`: a soft hairline (sparser over the last 8 mm)
@@ -370,6 +435,10 @@ struct Grower<'a> {
     /// Direction-noise amplitude: the style's, reduced for straight hair whose
     /// curvature budget (C_target) leaves little room for wiggle.
     noise: f32,
+    /// Rounded volume: ellipsoid centre and semi-axes (afro).
+    envelope: Option<(Vec3, Vec3)>,
+    /// Varies the envelope and the hem per place, so outlines are not ruled.
+    outline_noise: SmoothNoise,
 }
 
 impl<'a> Grower<'a> {
@@ -391,7 +460,16 @@ impl<'a> Grower<'a> {
         let (_, g) = head.head_sdf(q);
         let n = g.normalize_or(dir);
         let noise = p.noise * (p.c_target / 0.05).clamp(0.3, 1.0);
-        Grower { head, p, lay, seed, tie: (q + n * 0.006, n), noise }
+        let envelope = p.envelope.map(|t| {
+            let (lo, hi) =
+                head.scalp_mesh().bounds().unwrap_or((lay.c - Vec3::splat(lay.r), lay.c + Vec3::splat(lay.r)));
+            let half = 0.5 * (hi - lo);
+            let centre = Vec3::new(lay.c.x, lay.c.y + 0.1 * lay.r, 0.5 * (lo.z + hi.z) - 0.05 * lay.r);
+            let semi = Vec3::new(half.x + t, (lay.lm.crown.y - centre.y) + t, half.z + t);
+            (centre, semi)
+        });
+        let outline_noise = SmoothNoise::new(seed ^ 0x0e7e, 0.09);
+        Grower { head, p, lay, seed, tie: (q + n * 0.006, n), noise, envelope, outline_noise }
     }
 
     /// Stand-off from the head after travelling `s` metres.
@@ -421,7 +499,10 @@ impl<'a> Grower<'a> {
                 let mut d = (p - whorl).normalize_or(Vec3::NEG_Z) + Vec3::NEG_Y * 0.35;
                 // Front: a small quiff lifted up and back, never into the face.
                 let front = smoothstep(0.15 * r, 0.75 * r, rq.z);
-                let quiff = Vec3::new(rq.x.signum() * 0.25, 0.85, -0.15 + 0.3 * (1.0 - front));
+                // Up *and back*: at the forehead the surface keeps the up part (a quiff), on
+                // top of the head, where up is the scalp normal and would make the hair stand
+                // on end, the back part is what is left after following the surface.
+                let quiff = Vec3::new(rq.x.signum() * 0.25, 0.85, -0.6 + 0.3 * (1.0 - front));
                 d = d.lerp(quiff, front * 0.85);
                 d.lerp(down, fall * 0.6)
             }
@@ -460,7 +541,13 @@ impl<'a> Grower<'a> {
                 }
                 d
             }
-            Flow::Radial => (p - (c - Vec3::Y * 0.25 * r)).normalize_or(root.normal) + Vec3::Y * 0.1,
+            Flow::Radial => {
+                // Out of the ball's centre; the front lifts off the forehead instead of
+                // growing over the face.
+                let centre = self.envelope.map_or(c - Vec3::Y * 0.25 * r, |(e, _)| e);
+                let front = smoothstep(0.3 * r, 0.8 * r, rq.z);
+                (p - centre).normalize_or(root.normal) + Vec3::Y * (0.1 + 0.6 * front)
+            }
             Flow::Ponytail | Flow::Bun => {
                 let to_tie = self.tie.0 - p;
                 to_tie.normalize_or(Vec3::NEG_Y) + Vec3::NEG_Y * 0.05 * s.min(0.0)
@@ -479,7 +566,11 @@ impl<'a> Grower<'a> {
             (Cut::Plane { above_chin, back_rise }, _) => Some((self.lay.lm.chin.y + above_chin, back_rise)),
             _ => None,
         };
-        let max_len = if plane.is_some() { 1.2 } else { length };
+        let max_len = if plane.is_some() || self.envelope.is_some() { 1.2 } else { length };
+        // Where this strand's hem and envelope fall: a smooth field (the outline waves) plus
+        // a per-strand spread (the tips feather).
+        let hem_shift = self.p.hem_jitter * (0.6 * self.outline_noise.at(root.position) + rng.gen_range(-0.7..0.7));
+        let env_scale = 1.0 + 0.05 * self.outline_noise.at(root.position * 1.7) + rng.gen_range(-0.025..0.025);
         let h = (max_len / 160.0).clamp(0.0001, 0.003);
         // Per-strand noise: two slow sinusoids in random directions.
         let rv = |r: &mut ChaCha8Rng| Vec3::new(r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0));
@@ -551,6 +642,12 @@ impl<'a> Grower<'a> {
                     t -= g * into;
                 }
             }
+            if self.p.taper > 0.0 && hang > 0.0 && !in_tail {
+                // Falling hair gathers toward an axis behind the neck.
+                let axis = Vec3::new(self.lay.c.x, p.y, self.lay.c.z - 0.35 * self.lay.r);
+                let off = Vec3::new(p.x - axis.x, 0.0, p.z - axis.z);
+                t = t.normalize_or(d) - off / self.lay.r * (self.p.taper * hang);
+            }
             let t = t.normalize_or(d);
             if in_tail {
                 // The tail path is smooth already: follow it.
@@ -571,8 +668,17 @@ impl<'a> Grower<'a> {
             d = (next - p).normalize_or(d);
             if let Some((y0, back_rise)) = plane {
                 let q = next - self.lay.c;
-                let cut_y = y0 + back_rise * smoothstep(0.3 * self.lay.r, -0.8 * self.lay.r, q.z);
+                let side = (q.x / self.lay.r).clamp(-1.5, 1.5);
+                let cut_y = y0
+                    + back_rise * smoothstep(0.3 * self.lay.r, -0.8 * self.lay.r, q.z)
+                    + self.p.hem_curve * side * side
+                    + hem_shift;
                 if next.y < cut_y && s > 0.01 {
+                    break;
+                }
+            }
+            if let Some((centre, semi)) = self.envelope {
+                if ((next - centre) / semi).length() > env_scale && s > 0.01 {
                     break;
                 }
             }
@@ -739,17 +845,17 @@ fn resampled_c_mean(line: &[Vec3], points: usize) -> f32 {
 
 /// Keeps the helix radius below what the curvature target allows for this strand's
 /// sampling (a helix of radius R has curvature at most 1/R).
-fn clump_radius_limit(line: &[Vec3], cut: Option<f32>, points: usize, c_target: f32, radius: f32) -> f32 {
+fn clump_radius_limit(line: &[Vec3], cut: Option<f32>, points: usize, c_target: f32, radius: f32, coil: f32) -> f32 {
     let len = cut.unwrap_or_else(|| polyline_length(line)).max(1e-4);
     let seg = len / (points - 1) as f32;
     let kappa = 2.0 * (c_target / 2.0).min(0.99).asin() / seg;
-    radius.min(0.55 / kappa.max(1e-3))
+    radius.min(coil.clamp(0.05, 0.95) / kappa.max(1e-3))
 }
 
 /// Finds the curl frequency that gives `line` (curled, cut, resampled to `points`) the
 /// mean curvature `target`; returns 0 when the centreline alone already bends enough.
-fn solve_omega(line: &[Vec3], cp: &mut CurlParams, cut: Option<f32>, points: usize, target: f32) -> f32 {
-    cp.radius = clump_radius_limit(line, cut, points, target, cp.radius);
+fn solve_omega(line: &[Vec3], cp: &mut CurlParams, cut: Option<f32>, points: usize, target: f32, coil: f32) -> f32 {
+    cp.radius = clump_radius_limit(line, cut, points, target, cp.radius, coil);
     let eval = |cp: &CurlParams| resampled_c_mean(&apply_curl(line, cp, cut), points);
     cp.omega = 0.0;
     if eval(cp) >= target {
@@ -810,7 +916,7 @@ mod tests {
         for target in [0.05f32, 0.1, 0.2] {
             let l = line(0.3);
             let mut cp = CurlParams { radius: 0.01, roundness: 0.8, phase: 0.0, omega: 0.0 };
-            cp.omega = solve_omega(&l, &mut cp, Some(0.3), 100, target);
+            cp.omega = solve_omega(&l, &mut cp, Some(0.3), 100, target, 0.55);
             let got = resampled_c_mean(&apply_curl(&l, &cp, Some(0.3)), 100);
             assert!((got - target).abs() < 0.02 * target, "target {target}: got {got}");
         }
@@ -822,7 +928,7 @@ mod tests {
             })
             .collect();
         let mut cp = CurlParams { radius: 0.01, roundness: 1.0, phase: 0.0, omega: 0.0 };
-        assert_eq!(solve_omega(&bent, &mut cp, None, 100, 0.02), 0.0);
+        assert_eq!(solve_omega(&bent, &mut cp, None, 100, 0.02, 0.55), 0.0);
     }
 
     #[test]

@@ -10,7 +10,7 @@
 //! | CS_ori | ≥ 0.9, neighbours = 1-ring of the Delaunay triangulation of the roots in scalp UV |
 
 use crate::surface::HeadSurface;
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 use serde::Serialize;
 use spade::{DelaunayTriangulation, Point2, Triangulation};
 use strandhead_geom::StrandSet;
@@ -119,6 +119,54 @@ pub fn delaunay_pairs(uv: &[Vec2]) -> Vec<(usize, usize)> {
     pairs.sort_unstable();
     pairs.dedup();
     pairs
+}
+
+/// The pairs whose roots (`positions`) lie within 3× the median pair distance: the UV
+/// chart's Delaunay triangulation also joins roots across gaps in the scalp (around the
+/// ears, along the hairline), which are not neighbours on the head.
+pub fn local_pairs(positions: &[Vec3], pairs: &[(usize, usize)]) -> Vec<(usize, usize)> {
+    let d = |&(a, b): &(usize, usize)| positions[a].distance(positions[b]);
+    let mut lengths: Vec<f32> =
+        pairs.iter().filter(|(a, b)| *a < positions.len() && *b < positions.len()).map(d).collect();
+    if lengths.is_empty() {
+        return Vec::new();
+    }
+    lengths.sort_unstable_by(f32::total_cmp);
+    let limit = 3.0 * lengths[lengths.len() / 2];
+    pairs.iter().copied().filter(|p| p.0 < positions.len() && p.1 < positions.len() && d(p) <= limit).collect()
+}
+
+/// How far each strand stands out from the head: the largest head SDF value over its points.
+pub fn standoff(head: &dyn HeadSurface, strands: &StrandSet) -> Vec<f32> {
+    (0..strands.num_strands())
+        .map(|i| strands.strand(i).iter().map(|p| head.head_sdf(*p).0).fold(0.0f32, f32::max))
+        .collect()
+}
+
+/// Stray tufts: strands that stand out from the head (see [`standoff`]) more than `margin`
+/// metres beyond the median of their neighbours (`pairs`, e.g. [`delaunay_pairs`] of the
+/// roots). A tuft is hair that leaves the surface its neighbours make, which is what the eye
+/// catches as a strand poking out. Returns the indices, ascending.
+pub fn stray_strands(standoff: &[f32], pairs: &[(usize, usize)], margin: f32) -> Vec<usize> {
+    let mut nbrs: Vec<Vec<f32>> = vec![Vec::new(); standoff.len()];
+    for &(a, b) in pairs {
+        if a < standoff.len() && b < standoff.len() {
+            nbrs[a].push(standoff[b]);
+            nbrs[b].push(standoff[a]);
+        }
+    }
+    let mut out = Vec::new();
+    for (i, v) in nbrs.iter_mut().enumerate() {
+        if v.is_empty() {
+            continue;
+        }
+        v.sort_unstable_by(f32::total_cmp);
+        let median = v[v.len() / 2];
+        if standoff[i] > median + margin {
+            out.push(i);
+        }
+    }
+    out
 }
 
 /// Measures `strands` (roots at `root_uv`) against `spec` on `head`.

@@ -68,6 +68,23 @@ pub struct StyleParams {
     pub curl_radius: f32,
     /// Cross-section of the curl: 1 = round helix (curls, coils), small = planar waves.
     pub curl_roundness: f32,
+    /// How tightly the curl is wound, as the helix radius over the largest radius the
+    /// curvature target allows (1/κ). The target fixes the curvature, not the shape: near 1
+    /// is a spring with a short pitch that shrinks the strand to a fraction of its length
+    /// (coils), about 0.5 a stretched corkscrew (curls).
+    pub coil: f32,
+    /// Rounded volume (afro): strands stop where they leave an ellipsoid this many metres
+    /// outside the skull, so the silhouette is a ball rather than a length profile.
+    pub envelope: Option<f32>,
+    /// Plane cuts: how much higher the hem is at the sides (x = ± skull radius) than in the
+    /// middle of the back, in metres (a U-shaped hem; 0 = straight across).
+    pub hem_curve: f32,
+    /// Plane cuts: per-strand spread of where the hem falls (metres), so the tips feather
+    /// instead of ending on one ruled line.
+    pub hem_jitter: f32,
+    /// Hanging hair drifts toward the vertical axis behind the neck by this much per metre
+    /// it falls, so long hair narrows toward the tips the way it gathers over the back.
+    pub taper: f32,
     /// Root density outside the hair strip, 0..1 (a mohawk's shaved sides have none).
     pub strip_half_width: Option<f32>,
     /// Hair may cover the forehead (bangs).
@@ -83,6 +100,14 @@ pub struct StyleParams {
 }
 
 impl StyleParams {
+    /// True for styles whose hair stays over the head (short cuts, spikes, the afro's ball):
+    /// there, a strand standing out from the head far more than its neighbours is a stray
+    /// tuft. Hanging (plane-cut) and gathered (ponytail, bun) hair reaches away from the head
+    /// by design.
+    pub fn lies_on_head(&self) -> bool {
+        self.cut == Cut::Length && !matches!(self.flow, Flow::Ponytail | Flow::Bun)
+    }
+
     /// The generator parameters for a hair spec.
     pub fn from_spec(spec: &HairSpec) -> StyleParams {
         let mut p = StyleParams {
@@ -101,6 +126,11 @@ impl StyleParams {
             noise: 0.12,
             curl_radius: 0.006,
             curl_roundness: 0.6,
+            coil: 0.55,
+            envelope: None,
+            hem_curve: 0.0,
+            hem_jitter: 0.003,
+            taper: 0.0,
             strip_half_width: None,
             fringe: spec.fringe,
             parting: spec.parting,
@@ -196,35 +226,67 @@ impl StyleParams {
                 p.noise = 0.06;
                 p.curl_radius = 0.012;
                 p.curl_roundness = 0.35;
+                // A bob is cut blunt; longer hair gets a U-shaped, feathered hem and gathers
+                // toward the back as it falls.
+                let (curve, jitter, taper) = match spec.length {
+                    LengthClass::Chin => (0.0, 0.003, 0.0),
+                    LengthClass::Shoulder => (0.02, 0.01, 0.04),
+                    _ => (0.06, 0.02, 0.07),
+                };
+                p.hem_curve = curve;
+                p.hem_jitter = jitter;
+                p.taper = taper;
             }
             Style::Curly | Style::TightCurls => {
+                let tight = spec.style == Style::TightCurls;
                 if spec.length >= LengthClass::Chin {
                     p.flow = Flow::Parting;
                     p.cut = long_cut(spec.length);
-                    p.gravity = 0.8;
+                    p.gravity = if tight { 0.5 } else { 0.8 };
                     p.side_length = 1.0;
+                    p.hem_jitter = 0.015;
+                    p.taper = 0.05;
                 } else {
-                    p.lift = 0.7;
+                    p.lift = if tight { 0.9 } else { 0.6 };
                     p.side_length = 0.7;
                 }
-                p.clump_size = 14;
-                p.clump_strength = 0.5;
-                p.curl_radius = if spec.style == Style::TightCurls { 0.004 } else { 0.008 };
-                p.curl_roundness = 0.9;
-                p.max_layer = 0.03;
-                p.layer_rate = 0.2;
+                p.curl_roundness = if tight { 1.0 } else { 0.85 };
+                if tight {
+                    // Coils: each strand its own tight spring, standing out from the scalp
+                    // (coily hair shrinks and builds volume instead of lying down).
+                    p.clump_size = 8;
+                    p.clump_strength = 0.15;
+                    p.curl_radius = 0.004;
+                    p.coil = 0.88;
+                    p.max_layer = 0.04;
+                    p.layer_rate = 0.35;
+                } else {
+                    // Curls: strands gather into ringlets, looser corkscrews that lie closer.
+                    p.clump_size = 16;
+                    p.clump_strength = 0.55;
+                    p.curl_radius = 0.008;
+                    p.coil = 0.5;
+                    p.max_layer = 0.025;
+                    p.layer_rate = 0.18;
+                }
             }
             Style::Afro => {
                 p.flow = Flow::Radial;
+                // A ball around the head; its thickness follows the asked length (the
+                // strands are longer than the thickness: they coil).
+                p.envelope = Some(0.5 * spec.length_m);
                 p.lift = 1.2;
                 p.bend = 0.03;
                 p.gravity = 0.0;
                 p.side_length = 0.8;
                 p.clump_size = 10;
                 p.clump_strength = 0.3;
-                p.noise = 0.2;
+                // Frizz: strands that are not parallel keep in-step coils from lining up
+                // into bands.
+                p.noise = 0.32;
                 p.curl_radius = 0.004;
                 p.curl_roundness = 1.0;
+                p.coil = 0.85;
             }
             Style::Ponytail => {
                 p.flow = Flow::Ponytail;
@@ -260,6 +322,9 @@ impl StyleParams {
         p.layer_rate *= spec.volume;
         p.max_layer *= spec.volume;
         p.noise *= spec.frizz;
+        if let Some(t) = p.envelope.as_mut() {
+            *t *= spec.volume.sqrt();
+        }
         p
     }
 }

@@ -38,6 +38,18 @@ fn every_style_passes_every_check() {
         if !m.checks.all() {
             failures.push(format!("{}: {:?} {m:?}", style.name(), m.checks.failed()));
         }
+        // No stray tufts where hair lies over the head: no guide stands out from the head
+        // more than 8 mm beyond the median of its neighbours. (The afro's outline is the
+        // ellipsoid it is grown to; `afro_is_a_rounded_ball` checks that.)
+        if g.params.lies_on_head() && g.params.envelope.is_none() {
+            let uv: Vec<_> = g.roots.iter().map(|r| r.uv).collect();
+            let pos: Vec<_> = g.roots.iter().map(|r| r.position).collect();
+            let pairs = metrics::local_pairs(&pos, &metrics::delaunay_pairs(&uv));
+            let stray = metrics::stray_strands(&metrics::standoff(head(), &g.strands), &pairs, 0.008);
+            if !stray.is_empty() {
+                failures.push(format!("{}: {} stray tufts, e.g. guide {}", style.name(), stray.len(), stray[0]));
+            }
+        }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
@@ -159,4 +171,49 @@ fn spec_length_and_curl_reach_the_groom() {
     assert!(below > g.strands.num_strands() / 3);
     // And never sits inside the head.
     assert!(g.strands.points().iter().all(|p| head().head_sdf(*p).0 > -0.0005 || *p == Vec3::ZERO));
+}
+
+/// Mean of |tip − root| / arc length: 1 for a straight strand, small for a tightly wound one.
+fn extension(strands: &strandhead_geom::StrandSet) -> f32 {
+    let lengths = strands.lengths();
+    strands.iter().zip(&lengths).map(|(s, l)| s[0].distance(*s.last().unwrap()) / l.max(1e-6)).sum::<f32>()
+        / lengths.len() as f32
+}
+
+#[test]
+fn tight_curls_are_coils_and_curls_are_ringlets_at_the_same_curvature() {
+    let (tight, mt) = grow(&HairSpec::for_style(Style::TightCurls), 800, 3);
+    let (curly, mc) = grow(&HairSpec::for_style(Style::Curly), 800, 3);
+    // Both meet the same C_target (the paper's curly and coily classes share 0.2) ...
+    assert!(mt.checks.curvature_on_target && mc.checks.curvature_on_target, "{mt:?} {mc:?}");
+    // ... but a coil is a short-pitch spring that shrinks the strand, a curl a looser
+    // corkscrew.
+    let (et, ec) = (extension(&tight.strands), extension(&curly.strands));
+    eprintln!("extension tight {et:.3} curly {ec:.3}");
+    assert!(et < 0.8 * ec, "tight curls extension {et:.3} vs curly {ec:.3}");
+    // Coils stand out from the scalp; curls gather into ringlets that lie closer.
+    let median = |v: &mut Vec<f32>| {
+        v.sort_unstable_by(f32::total_cmp);
+        v[v.len() / 2]
+    };
+    let st = median(&mut metrics::standoff(head(), &tight.strands));
+    let sc = median(&mut metrics::standoff(head(), &curly.strands));
+    eprintln!("standoff tight {st:.4} curly {sc:.4}");
+    assert!(st > sc, "tight curls stand {st} m off the head, curls {sc} m");
+}
+
+#[test]
+fn afro_is_a_rounded_ball() {
+    let (g, m) = grow(&HairSpec::for_style(Style::Afro), 1500, 2);
+    assert!(m.checks.no_points_in_head && m.checks.curvature_on_target, "{:?}", m.checks.failed());
+    // The hair is a ball of even thickness around the head: above the ears every tip is
+    // about the same distance out from the head (a length profile would give a wedge).
+    let ear_y = head().landmarks.ear_left.y;
+    let mut r: Vec<f32> =
+        g.strands.iter().map(|s| *s.last().unwrap()).filter(|t| t.y > ear_y).map(|t| head().head_sdf(t).0).collect();
+    r.sort_unstable_by(f32::total_cmp);
+    let q = |f: f32| r[((r.len() - 1) as f32 * f) as usize];
+    let spread = (q(0.9) - q(0.1)) / q(0.5);
+    eprintln!("afro tip stand-off p10 {:.3} p50 {:.3} p90 {:.3} spread {spread:.3}", q(0.1), q(0.5), q(0.9));
+    assert!(spread < 0.35, "afro outline is not round: tip stand-off spread {spread:.3}");
 }
