@@ -86,10 +86,50 @@ pub fn l_cur(strands: &StrandSet, c_target: f64, weight: f64, grad: &mut [Vec3])
 /// straight, which is what an edit ("curl this hair to 0.2") wants. Same gradient rules as
 /// [`l_cur`].
 pub fn l_cur_per_strand(strands: &StrandSet, c_target: f64, weight: f64, grad: &mut [Vec3]) -> f64 {
+    per_strand(strands, &|_| c_target, weight, grad, "l_cur_per_strand")
+}
+
+/// Like [`l_cur_per_strand`] with one target per strand (`targets.len() ==
+/// strands.num_strands()`; panics otherwise): `weight · mean_i |C_mean(i) − targets[i]|`.
+/// With each strand's own current C_mean as its target it keeps every strand's curliness
+/// while other losses move the points (e.g. fitting a groom to a new head).
+pub fn l_cur_targets(strands: &StrandSet, targets: &[f64], weight: f64, grad: &mut [Vec3]) -> f64 {
+    assert_eq!(
+        targets.len(),
+        strands.num_strands(),
+        "l_cur_targets: {} targets for {} strands",
+        targets.len(),
+        strands.num_strands()
+    );
+    per_strand(strands, &|i| targets[i], weight, grad, "l_cur_targets")
+}
+
+/// Mean curvature of every strand (0 for strands with fewer than three points).
+pub fn strand_c_means(strands: &StrandSet) -> Vec<f64> {
+    strands
+        .iter()
+        .map(|s| {
+            let (sum, n) = strand_curvature_sum(s);
+            if n == 0 {
+                0.0
+            } else {
+                sum / n as f64
+            }
+        })
+        .collect()
+}
+
+fn per_strand(
+    strands: &StrandSet,
+    target: &(dyn Fn(usize) -> f64 + Sync),
+    weight: f64,
+    grad: &mut [Vec3],
+    name: &str,
+) -> f64 {
     assert_eq!(
         grad.len(),
         strands.num_points(),
-        "l_cur_per_strand: grad has {} entries for {} points",
+        "{name}: grad has {} entries for {} points",
         grad.len(),
         strands.num_points()
     );
@@ -107,7 +147,7 @@ pub fn l_cur_per_strand(strands: &StrandSet, c_target: f64, weight: f64, grad: &
             if n == 0 {
                 return 0.0;
             }
-            let diff = sum / n as f64 - c_target;
+            let diff = sum / n as f64 - target(i);
             let mut gp = vec![DVec3::ZERO; s.len()];
             strand_curvature_backward(s, weight * sign(diff) / (counted as f64 * n as f64), &mut gp);
             add_into(gi, &gp);

@@ -42,7 +42,8 @@
 //!   [0, 2]; a well-combed groom sits at 0.01–0.1, i.e. 100–1000 after λ_ori.
 //! * [`l_cur`] is `|C_mean − C_target|` with C_mean the **mean** over all curvature values
 //!   (the same as `stats::c_mean`). Value ~0.01–0.2, i.e. 100–2000 after λ_cur.
-//!   [`l_cur_per_strand`] is the mean of per-strand |C_mean(i) − C_target|.
+//!   [`l_cur_per_strand`] is the mean of per-strand |C_mean(i) − C_target|, [`l_cur_targets`]
+//!   the same with one target per strand.
 //! * [`l_sdf_inside`] and [`l_bbox`] are **sums** over (non-root) points of the violation in
 //!   metres, as in the supplement (`Σ_p max(0, −s(p))`).
 //!
@@ -71,7 +72,7 @@ mod penalty;
 mod util;
 
 pub use adam::{AdamError, PointAdam};
-pub use cur::{l_cur, l_cur_per_strand, strand_curvature_sum};
+pub use cur::{l_cur, l_cur_per_strand, l_cur_targets, strand_c_means, strand_curvature_sum};
 pub use ori::l_ori;
 pub use penalty::{fraction_inside, l_bbox, l_sdf_inside, BBox, BBOX_ENLARGE, BBOX_MIN_HALF_EXTENT};
 pub use util::MIN_SEGMENT;

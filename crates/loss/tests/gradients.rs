@@ -114,6 +114,23 @@ fn l_cur_gradient_matches_fd_and_c_mean() {
 }
 
 #[test]
+fn l_cur_targets_gradient_matches_fd_and_zero_at_own_curvature() {
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let s = random_strands(&mut rng, 6, 0, 15);
+    // Targets 0.1 above or below each strand's own C_mean, away from the |·| kink.
+    let targets: Vec<f64> = strand_c_means(&s)
+        .iter()
+        .enumerate()
+        .map(|(i, c)| if i % 2 == 0 { c + 0.1 } else { (c - 0.1).max(0.0) })
+        .collect();
+    let f = |s: &StrandSet, g: &mut [Vec3]| l_cur_targets(s, &targets, 1.5, g);
+    check_fd(&s, &f, &all_points(&s), 2e-6, 2e-3, 1e-4);
+    let own = strand_c_means(&s);
+    let mut g = vec![Vec3::ZERO; s.num_points()];
+    assert!(l_cur_targets(&s, &own, 1e4, &mut g) < 1e-9);
+}
+
+#[test]
 fn l_cur_per_strand_gradient_matches_fd() {
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     let s = random_strands(&mut rng, 6, 0, 15);
