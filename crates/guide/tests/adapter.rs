@@ -163,3 +163,28 @@ fn one_sds_step_with_tiny_models_reaches_the_strand_points() {
     let mut short = vec![Vec3::ZERO; 3];
     assert!(sds.add_gradients(0, 5000, &guides, &mut short).is_err());
 }
+
+#[test]
+fn bad_inputs_are_errors() {
+    let (head, guides) = scene();
+    let new = |o: HairSdsOptions, h: &TriMesh| HairGeometrySds::new(Box::new(LinearImageLoss { size: 16 }), "x", h, o);
+    assert!(new(HairSdsOptions::for_scalp_area(0.0), &head).is_err());
+    assert!(new(HairSdsOptions { sides: 2, ..opts(16) }, &head).is_err());
+    assert!(new(HairSdsOptions { render_size: Some(0), ..opts(16) }, &head).is_err());
+    assert!(new(opts(16), &TriMesh::default()).is_err());
+    let mut sds = new(opts(16), &head).unwrap();
+    let mut grad = vec![Vec3::ZERO; 0];
+    let e = sds.add_gradients(0, 1, &StrandSet::new(), &mut grad).unwrap_err();
+    assert!(e.to_string().contains("no guide strands"), "{e}");
+    let mut uneven = guides.clone();
+    uneven.push_strand(&[Vec3::new(0.0, 1.8, 0.0), Vec3::new(0.0, 1.9, 0.0)]);
+    let mut grad = vec![Vec3::ZERO; uneven.num_points()];
+    assert!(sds.add_gradients(0, 1, &uneven, &mut grad).is_err());
+    let mut nan = guides.clone();
+    nan.points_mut()[5].x = f32::NAN;
+    let mut grad = vec![Vec3::ZERO; nan.num_points()];
+    assert!(sds.add_gradients(0, 1, &nan, &mut grad).is_err());
+    // The radius follows √(A / (π N_s)).
+    let w = sds.radius(3000);
+    assert!((w - (0.03f32 / (std::f32::consts::PI * 3000.0)).sqrt()).abs() < 1e-9);
+}
