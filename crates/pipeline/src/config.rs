@@ -41,11 +41,11 @@ pub struct OutputConfig {
 impl Default for OutputConfig {
     fn default() -> Self {
         OutputConfig {
-            preview_size: 384,
-            preview_strands: 3000,
-            turntable_frames: 16,
-            turntable_size: 192,
-            turntable_strands: 1500,
+            preview_size: 320,
+            preview_strands: 2500,
+            turntable_frames: 12,
+            turntable_size: 160,
+            turntable_strands: 1200,
         }
     }
 }
