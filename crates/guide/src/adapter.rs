@@ -6,14 +6,13 @@
 //! The head is fixed scenery (it occludes hair and is part of the image); only the hair
 //! receives gradients. Weights follow the paper: L = L_SDS^depth + 1e-3 · L_SDS^normal.
 
-use crate::depth::{depth_map, depth_map_backward, DepthMap};
 use crate::guidance::{Guidance, GuidanceRequest, ImageBatch, PassKind};
 use crate::GuideError;
 use glam::Vec3;
 use rand::SeedableRng;
 use strandhead_geom::prism::{prism_backward, prismatize_into, PrismConfig, Radius};
 use strandhead_geom::{StrandMesh, StrandSet, TriMesh};
-use strandhead_render::diff::NormalMap;
+use strandhead_render::diff::{depth_pass, depth_pass_backward, DepthMap, NormalMap};
 use strandhead_render::normals::vertex_normals_backward;
 use strandhead_render::{
     normal_map, normal_map_backward, Frame, HeadCameraSampler, HeadNormalization, HeadView, RasterOptions, Topology,
@@ -203,12 +202,12 @@ impl HairGeometrySds {
         let camera = self.norm.camera_to_world(&view.camera);
         let frame = Frame::new(&camera, &positions, &faces, size, size, RasterOptions::default())?;
         let nm = normal_map(&frame, &normals, &faces, topo)?;
-        let dm = depth_map(&frame, &faces, topo)?;
+        let dm = depth_pass(&frame, &faces, topo)?;
         Ok(RenderedPasses {
             view: *view,
             size,
             normal: ImageBatch::single(size, size, nm.image.clone())?,
-            depth: ImageBatch::gray_to_rgb(size, size, &dm.image)?,
+            depth: ImageBatch::single(size, size, dm.image.clone())?,
             frame,
             normal_map: nm,
             depth_map: dm,
@@ -240,9 +239,7 @@ impl HairGeometrySds {
         let nh = self.head.positions.len();
         let f = &passes.frame;
         let vg = normal_map_backward(f, &normals, &faces, &passes.normal_map, grad_normal)?;
-        // The depth image is one channel repeated into RGB: its gradient is the channel sum.
-        let gd: Vec<f32> = grad_depth.chunks_exact(3).map(|c| c[0] + c[1] + c[2]).collect();
-        let g_depth = depth_map_backward(f, &faces, &passes.depth_map, &gd)?;
+        let g_depth = depth_pass_backward(f, &faces, &passes.depth_map, grad_depth)?;
         let hair_faces = self.hair.faces();
         let hair_pos = &positions[nh..];
         // Prism normals are area-weighted vertex normals of the prism faces (local indices).

@@ -11,7 +11,6 @@
 //! than diffusers folders (config.json, safetensors, tokenizer files).
 
 pub mod adapter;
-pub mod depth;
 pub mod guidance;
 pub mod resize;
 pub mod sds;
