@@ -1,6 +1,7 @@
 //! Times each stage of the normal pass on the benchmark scene (head + 3000 prism strands at
-//! 512²): `cargo run --release -p strandhead-render --example stages`. The head is the
-//! default MakeHuman head when the assets are available, else the ellipsoid stand-in.
+//! 512²): `cargo run --release -p strandhead-render --example stages [--features real-head]`.
+//! With `real-head` the head is the default MakeHuman head when the assets are available
+//! (else, and without the feature, the ellipsoid stand-in).
 
 use std::time::Instant;
 use strandhead_geom::prism::{self, PrismConfig, Radius};
@@ -35,6 +36,7 @@ fn time<T>(name: &str, runs: usize, mut f: impl FnMut() -> T) -> T {
 /// The default head built from the MakeHuman assets when they can be found (or fetched),
 /// else the ellipsoid stand-in; with the ellipsoid the synthetic groom is rooted on (the
 /// upper cranium's box for the real head).
+#[cfg(feature = "real-head")]
 fn bench_head() -> (strandhead_geom::TriMesh, glam::Vec3, glam::Vec3) {
     use strandhead_head::{Assets, Head};
     let real = Assets::locate_or_fetch(None)
@@ -57,6 +59,15 @@ fn bench_head() -> (strandhead_geom::TriMesh, glam::Vec3, glam::Vec3) {
             (head, 0.5 * (lo + hi), 0.5 * (hi - lo))
         }
     }
+}
+
+/// Without the `real-head` feature: the ellipsoid stand-in and its ellipsoid.
+#[cfg(not(feature = "real-head"))]
+fn bench_head() -> (strandhead_geom::TriMesh, glam::Vec3, glam::Vec3) {
+    println!("head: ellipsoid stand-in (build with --features real-head for the MakeHuman head)");
+    let head = shapes::standin_head();
+    let (lo, hi) = head.bounds().unwrap();
+    (head, 0.5 * (lo + hi), 0.5 * (hi - lo))
 }
 
 fn main() {

@@ -424,12 +424,14 @@ pub fn rasterize(
     validate(clip.len(), faces, width, height)?;
     let (wf, hf) = (width as f32, height as f32);
     let g = guard_ndc(width, height);
-    let codes: Vec<u8> = clip.par_iter().with_min_len(4096).map(|&c| outcode(c, g)).collect();
-    let screen: Vec<ScreenVertex> = clip
+    // One pass: outcode, and the fixed-point projection of the vertices inside every plane.
+    let screen: Vec<(ScreenVertex, u8)> = clip
         .par_iter()
-        .zip(&codes)
         .with_min_len(4096)
-        .map(|(&c, &code)| if code == 0 { project_vertex(c, wf, hf) } else { ScreenVertex { x: 0, y: 0, z: 0.0 } })
+        .map(|&c| match outcode(c, g) {
+            0 => (project_vertex(c, wf, hf), 0),
+            code => (ScreenVertex { x: 0, y: 0, z: 0.0 }, code),
+        })
         .collect();
     let zbuf: Vec<AtomicU64> = (0..width * height).map(|_| AtomicU64::new(u64::MAX)).collect();
     let target = Target { zbuf: &zbuf, width, height };
@@ -443,9 +445,10 @@ pub fn rasterize(
             let mut large = Vec::new();
             for (k, f) in chunk.iter().enumerate() {
                 let t = ci * CHUNK + k;
-                let (c0, c1, c2) = (codes[f[0] as usize], codes[f[1] as usize], codes[f[2] as usize]);
+                let ((v0, c0), (v1, c1), (v2, c2)) =
+                    (screen[f[0] as usize], screen[f[1] as usize], screen[f[2] as usize]);
                 if c0 | c1 | c2 == 0 {
-                    let v = [screen[f[0] as usize], screen[f[1] as usize], screen[f[2] as usize]];
+                    let v = [v0, v1, v2];
                     fc[k] = match raster_triangle(t, v, opts.cull, &target, None) {
                         Outcome::Done(s) => s,
                         Outcome::Large(s) => {
