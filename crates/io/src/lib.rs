@@ -42,6 +42,7 @@ mod mesh_data;
 pub mod obj;
 pub mod ply;
 pub mod usda;
+pub mod usda_anim;
 
 pub use atomic::{read_file, write_atomic};
 pub use color::{convert_rgb, linear_to_srgb, srgb_to_linear, ColorSpace};
@@ -49,6 +50,7 @@ pub use error::{IoError, Location};
 pub use groom::{Groom, StrandColors};
 pub use mesh_data::{FaceGroups, MeshData, MeshExtras, VertexAttribute, VertexColors};
 pub use usda::{UsdMesh, UsdOptions};
+pub use usda_anim::{write_curve_animation, AnimatedMesh, CurveAnimation};
 
 use std::path::Path;
 use strandhead_geom::{StrandSet, TriMesh};
