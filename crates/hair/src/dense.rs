@@ -59,6 +59,7 @@ pub fn densify(head: &dyn HeadSurface, guides: &Guides, count: usize, seed: u64)
     let k = NonZero::new(NEIGHBOURS.min(ng)).expect("at least one guide");
     let lengths = guides.strands.lengths();
     let avoid_face = !params.fringe;
+    let bounds = head.head_bounds();
 
     let results: Vec<(Vec<Vec3>, u32, bool)> = roots
         .par_iter()
@@ -106,7 +107,7 @@ pub fn densify(head: &dyn HeadSurface, guides: &Guides, count: usize, seed: u64)
                     root.position + *rel / wsum * scale + wob
                 })
                 .collect();
-            push_out(head, &mut pts, root.normal, avoid_face, lay.c.x);
+            push_out(head, &mut pts, root.normal, avoid_face, lay.c.x, true, bounds);
             pts[0] = root.position;
             (pts, g0 as u32, used > 1)
         })

@@ -355,11 +355,36 @@ pub(crate) fn root_density(params: &StyleParams, lay: &Layout, p: Vec3, hairline
 /// kink short hair) and, when `avoid_face`, out of the face volume, sideways. Pushes are
 /// interleaved with light smoothing so they deform the strand smoothly instead of leaving
 /// spikes where a few points dipped; the last pass only pushes, so the clearance holds.
-pub(crate) fn push_out(head: &dyn HeadSurface, pts: &mut [Vec3], normal: Vec3, avoid_face: bool, centre_x: f32) {
+///
+/// With `settle_early`, a pass that moves no point ends the work (there is nothing to smooth
+/// away); dense strands, blended from guides that are clear already, mostly stop after the
+/// first pass. Points farther from the head's bounding box than the clearance are clear
+/// without asking the SDF (it is at least that distance there): hanging hair, mostly.
+pub(crate) fn push_out(
+    head: &dyn HeadSurface,
+    pts: &mut [Vec3],
+    normal: Vec3,
+    avoid_face: bool,
+    centre_x: f32,
+    settle_early: bool,
+    (blo, bhi): (Vec3, Vec3),
+) {
     let n = pts.len();
     if n < 2 {
         return;
     }
+    // Outside `head_bounds` (the head's box, computed once by the caller) by more than the
+    // clearance no point needs pushing. The face volume reaches forward of the head but lies
+    // within its x and y extent.
+    let slack = 0.002;
+    let far_from_head = |p: Vec3, want: f32| {
+        let d = (blo - p).max(p - bhi).max(Vec3::ZERO);
+        d.length() > want + slack
+    };
+    let far_from_face = |p: Vec3| {
+        let d = (blo - p).max(p - bhi).max(Vec3::ZERO);
+        d.x.max(d.y) > FACE_CLEARANCE + slack
+    };
     let v0 = head.head_sdf(pts[0]).0.min(0.0);
     let mut arc = vec![0.0f32; n];
     for j in 1..n {
@@ -369,12 +394,16 @@ pub(crate) fn push_out(head: &dyn HeadSurface, pts: &mut [Vec3], normal: Vec3, a
     // size is a kink: give it more push/smooth rounds.
     let passes = if arc[n - 1] < 0.03 { 7 } else { 3 };
     for pass in 0..passes {
+        let mut moved = false;
         for j in 1..n {
             let ramp = smoothstep(0.0, 0.004, arc[j]);
             let want = v0 * (1.0 - ramp) + HEAD_CLEARANCE * ramp;
             let mut p = pts[j];
-            let mut clear = false;
-            for _ in 0..6 {
+            let mut clear = far_from_head(p, want);
+            if clear && (!avoid_face || far_from_face(p)) {
+                continue;
+            }
+            for _ in 0..if clear { 0 } else { 6 } {
                 let (v, g) = head.head_sdf(p);
                 if v >= want {
                     clear = true;
@@ -395,7 +424,11 @@ pub(crate) fn push_out(head: &dyn HeadSurface, pts: &mut [Vec3], normal: Vec3, a
                     }
                 }
             }
+            moved |= p != pts[j];
             pts[j] = p;
+        }
+        if settle_early && !moved {
+            break;
         }
         if pass + 1 < passes && n > 2 {
             let prev = pts.to_vec();
@@ -439,6 +472,8 @@ struct Grower<'a> {
     envelope: Option<(Vec3, Vec3)>,
     /// Varies the envelope and the hem per place, so outlines are not ruled.
     outline_noise: SmoothNoise,
+    /// The head's bounding box (for [`push_out`]).
+    bounds: (Vec3, Vec3),
 }
 
 impl<'a> Grower<'a> {
@@ -469,7 +504,17 @@ impl<'a> Grower<'a> {
             (centre, semi)
         });
         let outline_noise = SmoothNoise::new(seed ^ 0x0e7e, 0.09);
-        Grower { head, p, lay, seed, tie: (q + n * 0.006, n), noise, envelope, outline_noise }
+        Grower {
+            head,
+            p,
+            lay,
+            seed,
+            tie: (q + n * 0.006, n),
+            noise,
+            envelope,
+            outline_noise,
+            bounds: head.head_bounds(),
+        }
     }
 
     /// Stand-off from the head after travelling `s` metres.
@@ -747,14 +792,14 @@ impl<'a> Grower<'a> {
                 pts[j] = prev[j] * 0.5 + (prev[j - 1] + prev[j + 1]) * 0.25;
             }
         }
-        push_out(self.head, pts, root.normal, false, self.lay.c.x);
+        push_out(self.head, pts, root.normal, false, self.lay.c.x, false, self.bounds);
     }
 
     /// Final pass: out of the head by [`HEAD_CLEARANCE`], out of the face volume (except
     /// for a fringe); the root stays where it is.
     fn clean(&self, pts: &mut [Vec3], root: &Root) {
         let fringe = self.is_fringe(root) || self.p.fringe;
-        push_out(self.head, pts, root.normal, !fringe, self.lay.c.x);
+        push_out(self.head, pts, root.normal, !fringe, self.lay.c.x, false, self.bounds);
         pts[0] = root.position;
     }
 }

@@ -13,6 +13,7 @@ use crate::surface::HeadSurface;
 use glam::{Vec2, Vec3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use std::collections::HashMap;
 
 /// One hair root on the scalp.
@@ -29,14 +30,18 @@ pub struct Root {
 
 /// Samples up to `count` blue-noise roots on the scalp. `density(p, hairline_distance)`
 /// in 0..1 scales the local density (1 = full). Deterministic for a given seed.
-pub fn sample_roots(head: &dyn HeadSurface, count: usize, density: &dyn Fn(Vec3, f32) -> f32, seed: u64) -> Vec<Root> {
+pub fn sample_roots(
+    head: &dyn HeadSurface,
+    count: usize,
+    density: &(dyn Fn(Vec3, f32) -> f32 + Sync),
+    seed: u64,
+) -> Vec<Root> {
     let mesh = head.scalp_mesh();
     let uvs = head.scalp_uv();
     let normals = head.scalp_normals();
     if count == 0 || mesh.faces.is_empty() {
         return Vec::new();
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_f007);
     // Area CDF over triangles.
     let mut cdf = Vec::with_capacity(mesh.faces.len());
     let mut total = 0.0f64;
@@ -47,24 +52,60 @@ pub fn sample_roots(head: &dyn HeadSurface, count: usize, density: &dyn Fn(Vec3,
     }
     let hairline = Hairline::new(head);
     let candidates_wanted = count.saturating_mul(8).max(64);
+    let max_tries = candidates_wanted * 20;
+    // One try draws exactly TRY_WORDS 32-bit words from the stream (an f64 and three f32),
+    // so try t starts at word TRY_WORDS·t: chunks of tries run in parallel, each seeking its
+    // own place in the one stream, and the merge below walks them in order. The result is
+    // the same, bit for bit, as drawing the tries one after another.
+    const TRY_WORDS: u128 = 5;
+    const CHUNK: usize = 4096;
+    let base_rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_f007);
+    let draw = |t0: usize| -> Drawn {
+        let mut rng = base_rng.clone();
+        rng.set_word_pos(TRY_WORDS * t0 as u128);
+        let n = CHUNK.min(max_tries - t0);
+        let mut weights = Vec::with_capacity(n);
+        let mut found = Vec::new();
+        for k in 0..n {
+            let x = rng.gen::<f64>() * total;
+            let t = cdf.partition_point(|&c| c < x).min(mesh.faces.len() - 1);
+            let (r1, r2) = (rng.gen::<f32>().sqrt(), rng.gen::<f32>());
+            let bary = [1.0 - r1, r1 * (1.0 - r2), r1 * r2];
+            let f = mesh.faces[t];
+            let position = (0..3).map(|k| mesh.positions[f[k] as usize] * bary[k]).sum::<Vec3>();
+            let hd = hairline.distance(position);
+            let w = density(position, hd).clamp(0.0, 1.0);
+            weights.push(w);
+            if rng.gen::<f32>() < w {
+                let normal = (0..3).map(|k| normals[f[k] as usize] * bary[k]).sum::<Vec3>().normalize_or_zero();
+                let uv = (0..3).map(|k| uvs[f[k] as usize] * bary[k]).sum::<Vec2>();
+                found.push((k, Root { position, normal, uv, hairline_distance: hd }));
+            }
+        }
+        (weights, found)
+    };
     let mut cands: Vec<Root> = Vec::with_capacity(candidates_wanted);
     let mut weight_sum = 0.0f64;
     let mut tries = 0usize;
-    while cands.len() < candidates_wanted && tries < candidates_wanted * 20 {
-        tries += 1;
-        let x = rng.gen::<f64>() * total;
-        let t = cdf.partition_point(|&c| c < x).min(mesh.faces.len() - 1);
-        let (r1, r2) = (rng.gen::<f32>().sqrt(), rng.gen::<f32>());
-        let bary = [1.0 - r1, r1 * (1.0 - r2), r1 * r2];
-        let f = mesh.faces[t];
-        let position = (0..3).map(|k| mesh.positions[f[k] as usize] * bary[k]).sum::<Vec3>();
-        let normal = (0..3).map(|k| normals[f[k] as usize] * bary[k]).sum::<Vec3>().normalize_or_zero();
-        let uv = (0..3).map(|k| uvs[f[k] as usize] * bary[k]).sum::<Vec2>();
-        let hd = hairline.distance(position);
-        let w = density(position, hd).clamp(0.0, 1.0);
-        weight_sum += w as f64;
-        if rng.gen::<f32>() < w {
-            cands.push(Root { position, normal, uv, hairline_distance: hd });
+    // Batches of chunks sized to what is still missing (the acceptance rate is near 1
+    // except for strip styles), drawn in parallel, merged in order.
+    'outer: while cands.len() < candidates_wanted && tries < max_tries {
+        let missing = candidates_wanted - cands.len();
+        let chunks = missing.div_ceil(CHUNK).clamp(1, 64);
+        let starts: Vec<usize> = (0..chunks).map(|c| tries + c * CHUNK).filter(|&t| t < max_tries).collect();
+        let drawn: Vec<Drawn> = starts.par_iter().map(|&t0| draw(t0)).collect();
+        for (weights, found) in drawn {
+            let mut next = found.into_iter().peekable();
+            for (k, w) in weights.into_iter().enumerate() {
+                if cands.len() >= candidates_wanted || tries >= max_tries {
+                    break 'outer;
+                }
+                tries += 1;
+                weight_sum += w as f64;
+                if next.peek().is_some_and(|(kk, _)| *kk == k) {
+                    cands.push(next.next().expect("peeked").1);
+                }
+            }
         }
     }
     if cands.is_empty() {
@@ -98,6 +139,10 @@ pub fn sample_roots(head: &dyn HeadSurface, count: usize, density: &dyn Fn(Vec3,
     }
     accepted
 }
+
+/// One chunk of candidate tries: every try's density weight, and the accepted candidates
+/// with their try index within the chunk.
+type Drawn = (Vec<f32>, Vec<(usize, Root)>);
 
 /// Hashed uniform grid for the disk test.
 struct Grid {
