@@ -25,7 +25,9 @@ pub mod assets;
 mod blend;
 mod error;
 pub mod face_volume;
+pub mod flame;
 pub mod mhdata;
+pub mod npz;
 pub mod regions;
 pub mod scalp;
 pub mod sdf_grid;
@@ -34,6 +36,7 @@ mod topo;
 pub use assets::Assets;
 pub use blend::{anchors, target_weights};
 pub use error::HeadError;
+pub use flame::FlameOptions;
 pub use regions::{Landmarks, Region};
 pub use scalp::{Scalp, ScalpPoint};
 pub use strandhead_geom::sdf::{MeshSdf, SdfGrid};
@@ -294,98 +297,26 @@ impl Head {
             faces.push([b, a, c]);
         }
         let mesh = TriMesh::new(positions, faces);
-        if !mesh.is_closed_consistent() {
-            return Err(HeadError::Mesh("head surface is not closed and consistently wound".into()));
-        }
-        if mesh.signed_volume() <= 0.0 {
-            return Err(HeadError::Mesh("head surface faces inward".into()));
-        }
-        let normals = mesh.vertex_normals();
-        lap("mesh closed");
-
         let eyes: Vec<TriMesh> = topo
             .eyes
             .iter()
             .map(|(verts, tris)| TriMesh::new(verts.iter().map(|&v| to_m(pos[v as usize])).collect(), tris.clone()))
             .collect();
-        let centroid = |m: &TriMesh| m.positions.iter().sum::<Vec3>() / m.positions.len() as f32;
-        let lm =
-            regions::landmarks(&mesh.positions, centroid(&eyes[0]), centroid(&eyes[1]), &topo.ears[0], &topo.ears[1])
-                .ok_or_else(|| HeadError::Mesh("could not find the chin or ears".into()))?;
-        let mut is_ear = vec![false; mesh.positions.len()];
-        for &v in topo.ears.iter().flatten() {
-            is_ear[v as usize] = true;
-        }
-        let mut regions = regions::classify(&mesh.positions, &normals, &is_ear, &lm);
-        regions[c as usize] = Region::Neck;
-
-        lap("regions");
-        // Scalp: faces with all three vertices on the scalp, made one disc.
-        let nb = topo::face_neighbours(&mesh.faces);
-        let mut mask: Vec<bool> =
-            mesh.faces.iter().map(|f| f.iter().all(|&v| regions[v as usize] == Region::Scalp)).collect();
-        if !topo::make_disc(&mesh.faces, &nb, &mut mask) {
-            return Err(HeadError::Mesh("scalp region is not a disc".into()));
-        }
-        let scalp_tris: Vec<[u32; 3]> = (0..mesh.faces.len()).filter(|&f| mask[f]).map(|f| mesh.faces[f]).collect();
-        // Regions follow the cleaned patch exactly.
-        for r in regions.iter_mut().filter(|r| **r == Region::Scalp) {
-            *r = Region::Skin;
-        }
-        for t in &scalp_tris {
-            for &v in t {
-                regions[v as usize] = Region::Scalp;
-            }
-        }
-        let (scalp_head_vertex, scalp_faces) = compact(&scalp_tris);
-        let scalp_mesh =
-            TriMesh::new(scalp_head_vertex.iter().map(|&v| mesh.positions[v as usize]).collect(), scalp_faces);
-        let scalp_normals = scalp_head_vertex.iter().map(|&v| normals[v as usize]).collect();
-        let scalp = Scalp::new(scalp_mesh, scalp_head_vertex, scalp_normals)
-            .map_err(|e| HeadError::Mesh(format!("scalp chart: {}", e.0)))?;
-
-        lap("scalp chart");
-        // Face volume from the face triangles (front-facing ones) and the eyeballs.
-        let mut face_tris: Vec<[Vec3; 3]> = mesh
-            .faces
-            .iter()
-            .filter(|f| f.iter().all(|&v| regions[v as usize] == Region::Face))
-            .map(|f| f.map(|v| mesh.positions[v as usize]))
-            .collect();
-        for e in &eyes {
-            face_tris.extend(e.faces.iter().map(|f| f.map(|v| e.positions[v as usize])));
-        }
-        let face_volume = face_volume::build(&face_tris, 0.0025, FACE_VOLUME_DEPTH)
-            .ok_or_else(|| HeadError::Mesh("face region is empty".into()))?;
-        if !face_volume.is_closed_consistent() {
-            return Err(HeadError::Mesh("face volume is not closed".into()));
-        }
-
-        lap("face volume");
-        let exact_sdf = MeshSdf::try_new(&mesh).map_err(|e| HeadError::Mesh(e.to_string()))?;
-        let (sdf, face_sdf) = rayon::join(
-            || sdf_grid::from_mesh(&mesh, &head_grid_options(opts.sdf_resolution)),
-            || sdf_grid::from_mesh(&face_volume, &face_grid_options(opts.sdf_resolution)),
-        );
-        let sdf = sdf.map_err(|e| HeadError::Mesh(format!("head SDF grid: {e}")))?;
-        let face_sdf = face_sdf.map_err(|e| HeadError::Mesh(format!("face-volume SDF grid: {e}")))?;
-        lap("sdf grids");
-        Ok(Head {
-            mesh,
-            eyes,
-            scalp,
-            face_sdf,
-            sdf,
-            skin_srgb: skin_color(spec),
-            exact_sdf,
-            face_volume,
-            regions,
-            normals,
-            landmarks: lm,
-            spec: spec.clone(),
-            target_weights: weights,
-            neck_cap_start,
-        })
+        lap("mesh closed");
+        assemble(
+            Parts {
+                mesh,
+                eyes,
+                ears: topo.ears.clone(),
+                neck_centre: c,
+                neck_cap_start,
+                scalp_mask: None,
+                spec: spec.clone(),
+                target_weights: weights,
+            },
+            opts,
+            &lap,
+        )
     }
 
     /// Centre of the bald head's bounding box (the prismatisation reference point).
@@ -408,4 +339,126 @@ impl Head {
     pub fn region_faces(&self, region: Region) -> Vec<[u32; 3]> {
         self.mesh.faces.iter().filter(|f| f.iter().all(|&v| self.regions[v as usize] == region)).copied().collect()
     }
+}
+
+/// The build-phase timer (`STRANDHEAD_TIMING=1` prints each phase to stderr).
+fn lap_fn() -> impl Fn(&str) {
+    let timing = std::env::var_os("STRANDHEAD_TIMING").is_some();
+    let t0 = std::time::Instant::now();
+    move |what: &str| {
+        if timing {
+            eprintln!("head build: {what} at {:.3} s", t0.elapsed().as_secs_f64());
+        }
+    }
+}
+
+/// What a head model hands to [`assemble`]: a closed mesh with its parts.
+struct Parts {
+    /// Closed, consistently wound head (neck capped), metres, in our frame.
+    mesh: TriMesh,
+    /// Eyeballs, left (+x) first.
+    eyes: Vec<TriMesh>,
+    /// Head-vertex indices of the left and right ear.
+    ears: [Vec<u32>; 2],
+    /// The neck cap's centre vertex.
+    neck_centre: u32,
+    /// First neck-cap triangle (the cap runs to the end of `mesh.faces`).
+    neck_cap_start: usize,
+    /// Per head vertex: where hair grows, when the model says so itself.
+    scalp_mask: Option<Vec<bool>>,
+    spec: HeadSpec,
+    target_weights: Vec<(String, f32)>,
+}
+
+/// Regions, scalp chart, face volume and SDFs of a closed head: the part every head model
+/// shares.
+fn assemble(parts: Parts, opts: &BuildOptions, lap: &dyn Fn(&str)) -> Result<Head, HeadError> {
+    let Parts { mesh, eyes, ears, neck_centre: c, neck_cap_start, scalp_mask, spec, target_weights: weights } = parts;
+    if !mesh.is_closed_consistent() {
+        return Err(HeadError::Mesh("head surface is not closed and consistently wound".into()));
+    }
+    if mesh.signed_volume() <= 0.0 {
+        return Err(HeadError::Mesh("head surface faces inward".into()));
+    }
+    let normals = mesh.vertex_normals();
+    let centroid = |m: &TriMesh| m.positions.iter().sum::<Vec3>() / m.positions.len() as f32;
+    let lm = regions::landmarks(&mesh.positions, centroid(&eyes[0]), centroid(&eyes[1]), &ears[0], &ears[1])
+        .ok_or_else(|| HeadError::Mesh("could not find the chin or ears".into()))?;
+    let mut is_ear = vec![false; mesh.positions.len()];
+    for &v in ears.iter().flatten() {
+        is_ear[v as usize] = true;
+    }
+    let mut regions = regions::classify(&mesh.positions, &normals, &is_ear, &lm);
+    regions[c as usize] = Region::Neck;
+
+    lap("regions");
+    // Scalp: faces with all three vertices on the scalp, made one disc.
+    let nb = topo::face_neighbours(&mesh.faces);
+    // A model's own scalp mask wins over the anatomical hairline.
+    let in_scalp = |v: u32| match &scalp_mask {
+        Some(m) => m[v as usize],
+        None => regions[v as usize] == Region::Scalp,
+    };
+    let mut mask: Vec<bool> = mesh.faces.iter().map(|f| f.iter().all(|&v| in_scalp(v))).collect();
+    if !topo::make_disc(&mesh.faces, &nb, &mut mask) {
+        return Err(HeadError::Mesh("scalp region is not a disc".into()));
+    }
+    let scalp_tris: Vec<[u32; 3]> = (0..mesh.faces.len()).filter(|&f| mask[f]).map(|f| mesh.faces[f]).collect();
+    // Regions follow the cleaned patch exactly.
+    for r in regions.iter_mut().filter(|r| **r == Region::Scalp) {
+        *r = Region::Skin;
+    }
+    for t in &scalp_tris {
+        for &v in t {
+            regions[v as usize] = Region::Scalp;
+        }
+    }
+    let (scalp_head_vertex, scalp_faces) = compact(&scalp_tris);
+    let scalp_mesh = TriMesh::new(scalp_head_vertex.iter().map(|&v| mesh.positions[v as usize]).collect(), scalp_faces);
+    let scalp_normals = scalp_head_vertex.iter().map(|&v| normals[v as usize]).collect();
+    let scalp = Scalp::new(scalp_mesh, scalp_head_vertex, scalp_normals)
+        .map_err(|e| HeadError::Mesh(format!("scalp chart: {}", e.0)))?;
+
+    lap("scalp chart");
+    // Face volume from the face triangles (front-facing ones) and the eyeballs.
+    let mut face_tris: Vec<[Vec3; 3]> = mesh
+        .faces
+        .iter()
+        .filter(|f| f.iter().all(|&v| regions[v as usize] == Region::Face))
+        .map(|f| f.map(|v| mesh.positions[v as usize]))
+        .collect();
+    for e in &eyes {
+        face_tris.extend(e.faces.iter().map(|f| f.map(|v| e.positions[v as usize])));
+    }
+    let face_volume = face_volume::build(&face_tris, 0.0025, FACE_VOLUME_DEPTH)
+        .ok_or_else(|| HeadError::Mesh("face region is empty".into()))?;
+    if !face_volume.is_closed_consistent() {
+        return Err(HeadError::Mesh("face volume is not closed".into()));
+    }
+
+    lap("face volume");
+    let exact_sdf = MeshSdf::try_new(&mesh).map_err(|e| HeadError::Mesh(e.to_string()))?;
+    let (sdf, face_sdf) = rayon::join(
+        || sdf_grid::from_mesh(&mesh, &head_grid_options(opts.sdf_resolution)),
+        || sdf_grid::from_mesh(&face_volume, &face_grid_options(opts.sdf_resolution)),
+    );
+    let sdf = sdf.map_err(|e| HeadError::Mesh(format!("head SDF grid: {e}")))?;
+    let face_sdf = face_sdf.map_err(|e| HeadError::Mesh(format!("face-volume SDF grid: {e}")))?;
+    lap("sdf grids");
+    Ok(Head {
+        mesh,
+        eyes,
+        scalp,
+        face_sdf,
+        sdf,
+        skin_srgb: skin_color(&spec),
+        exact_sdf,
+        face_volume,
+        regions,
+        normals,
+        landmarks: lm,
+        spec,
+        target_weights: weights,
+        neck_cap_start,
+    })
 }

@@ -83,7 +83,7 @@ impl NpyArray {
             return Err("not a .npy array (bad magic)".into());
         }
         let (major, minor) = (bytes[6], bytes[7]);
-        let (header_len, start) = match major {
+        let (header_len, start): (usize, usize) = match major {
             1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
             2 | 3 => {
                 if bytes.len() < 12 {
@@ -98,7 +98,9 @@ impl NpyArray {
         let descr = dict_value(header, "descr").ok_or("the .npy header has no 'descr'")?;
         let descr = descr.trim().trim_matches(|c| c == '\'' || c == '"');
         let dtype = Dtype::parse(descr).ok_or_else(|| {
-            format!("dtype '{descr}' is not supported (little-endian f4, f8, i4, i8, u4, u8 and one-byte u1, i1, b1 are)")
+            format!(
+                "dtype '{descr}' is not supported (little-endian f4, f8, i4, i8, u4, u8 and one-byte u1, i1, b1 are)"
+            )
         })?;
         let fortran = dict_value(header, "fortran_order").ok_or("the .npy header has no 'fortran_order'")?;
         match fortran.trim() {
@@ -122,10 +124,7 @@ impl NpyArray {
         let nbytes = count.checked_mul(dtype.size()).ok_or("shape overflows")?;
         let data = &bytes[end..];
         if data.len() != nbytes {
-            return Err(format!(
-                "shape {shape:?} of {descr} needs {nbytes} data bytes, the file has {}",
-                data.len()
-            ));
+            return Err(format!("shape {shape:?} of {descr} needs {nbytes} data bytes, the file has {}", data.len()));
         }
         Ok(NpyArray { dtype, shape, data: data.to_vec() })
     }
@@ -206,7 +205,10 @@ impl Npz {
             let name = entry.name().to_string();
             let Some(key) = name.strip_suffix(".npy") else { continue };
             if entry.size() > MAX_ENTRY_BYTES {
-                return Err(err(format!("key '{key}': {} bytes, more than the {MAX_ENTRY_BYTES} we read", entry.size())));
+                return Err(err(format!(
+                    "key '{key}': {} bytes, more than the {MAX_ENTRY_BYTES} we read",
+                    entry.size()
+                )));
             }
             let mut bytes = Vec::with_capacity(entry.size() as usize);
             // `take` guards against an entry that inflates past its declared size.
@@ -238,7 +240,7 @@ impl Npz {
     }
 
     /// The first of `keys` present, or an error listing what the archive has.
-    pub fn require(&self, keys: &[&str]) -> Result<(&str, &NpyArray), crate::HeadError> {
+    pub fn require<'k>(&self, keys: &[&'k str]) -> Result<(&'k str, &NpyArray), crate::HeadError> {
         for k in keys {
             if let Some(a) = self.arrays.get(*k) {
                 return Ok((k, a));
@@ -271,9 +273,8 @@ impl Npz {
         if a.shape.len() != 2 || a.shape[1] != W {
             return Err(self.err(key, format!("shape {:?}, expected (n, {W})", a.shape)));
         }
-        let v = a
-            .to_u32()
-            .ok_or_else(|| self.err(key, format!("{:?} values must be non-negative integers", a.dtype)))?;
+        let v =
+            a.to_u32().ok_or_else(|| self.err(key, format!("{:?} values must be non-negative integers", a.dtype)))?;
         Ok(v.chunks_exact(W).map(|c| std::array::from_fn(|k| c[k])).collect())
     }
 }

@@ -235,3 +235,11 @@ fn every_word_rule_modifier_exists_in_makehuman() {
         assert!(cat.contains_key(k), "word rules use unknown modifier {k}");
     }
 }
+
+#[test]
+fn flame_models_are_placed_at_the_default_heads_eyes() {
+    let h = Head::build_with(&Default::default(), assets(), &BuildOptions { sdf_resolution: 8 }).unwrap();
+    let mid = 0.5 * (h.landmarks.eye_left + h.landmarks.eye_right);
+    eprintln!("default head eye midpoint {mid}");
+    assert!(mid.distance(strandhead_head::flame::EYE_MIDPOINT) < 0.003, "{mid}");
+}
