@@ -5,8 +5,7 @@
 
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
-use strandhead_geom::TriMesh;
-use strandhead_head::{Assets, Head, Region};
+use strandhead_head::{Assets, FlameOptions, Head, Region};
 use strandhead_io::{ColorSpace, FaceGroups, MeshExtras, VertexColors};
 use strandhead_spec::head_words::HeadSpec;
 
@@ -24,11 +23,19 @@ pub struct Args {
     /// Folder with the unpacked head assets (default: $STRANDHEAD_ASSETS, the cache, or fetch).
     #[arg(long)]
     pub assets: Option<PathBuf>,
+    /// A FLAME head model converted to .npz (v_template, f, optional shapedirs + betas, and a
+    /// scalp_mask); replaces the MakeHuman head. The prompt or --spec still sets the skin.
+    #[arg(long = "head-model", value_name = "FILE.npz")]
+    pub head_model: Option<PathBuf>,
+    /// Comma-separated FLAME shape coefficients for --head-model (override the file's betas).
+    #[arg(long, value_delimiter = ',', requires = "head_model")]
+    pub betas: Option<Vec<f32>>,
 }
 
 pub fn run(a: Args) -> Result<()> {
     let (prompt, spec, decisions, ignored) = match (&a.prompt, &a.spec) {
         (Some(_), Some(_)) => bail!("give either a prompt or --spec FILE, not both"),
+        (None, None) if a.head_model.is_some() => (String::new(), HeadSpec::default(), Vec::new(), Vec::new()),
         (None, None) => bail!("give a prompt (e.g. strandhead head \"a woman\" -o out) or --spec FILE"),
         (Some(p), None) => {
             let s = strandhead_spec::parse_prompt(p).context("reading the prompt")?;
@@ -41,8 +48,16 @@ pub fn run(a: Args) -> Result<()> {
             (String::new(), spec, Vec::new(), Vec::new())
         }
     };
-    let assets = Assets::locate_or_fetch(a.assets.as_deref()).context("locating the head assets")?;
-    let head = Head::build(&spec, &assets).context("building the head")?;
+    let head = match &a.head_model {
+        Some(model) => {
+            let opts = FlameOptions { spec, betas: a.betas.clone(), ..Default::default() };
+            Head::from_flame_npz(model, &opts).with_context(|| format!("--head-model {}", model.display()))?
+        }
+        None => {
+            let assets = Assets::locate_or_fetch(a.assets.as_deref()).context("locating the head assets")?;
+            Head::build(&spec, &assets).context("building the head")?
+        }
+    };
     let staging = crate::outdir::Staging::new(&a.out)?;
     write_head_files(staging.path(), &prompt, &head, &decisions, &ignored)?;
     staging.commit()?;
@@ -101,16 +116,7 @@ pub fn write_head_files(
         face_groups: Some(FaceGroups { names: &names, face_group: &groups }),
     };
     strandhead_io::write_mesh(dir.join("head.obj"), &mesh, &extras).context("writing head.obj")?;
-    let scalp: &TriMesh = &head.scalp.mesh;
-    let scalp_names = vec!["scalp".to_string()];
-    let scalp_groups = vec![0u32; scalp.faces.len()];
-    let scalp_extras = MeshExtras {
-        normals: Some(&head.scalp.normals),
-        colors: None,
-        attributes: Vec::new(),
-        face_groups: Some(FaceGroups { names: &scalp_names, face_group: &scalp_groups }),
-    };
-    strandhead_io::write_mesh(dir.join("scalp.obj"), scalp, &scalp_extras).context("writing scalp.obj")?;
+    strandhead_io::write_atomic(&dir.join("scalp.obj"), scalp_obj(head).as_bytes()).context("writing scalp.obj")?;
     let (lo, hi) = head.bounds();
     let json = serde_json::json!({
         "prompt": prompt,
@@ -133,4 +139,29 @@ pub fn write_head_files(
     let text = serde_json::to_string_pretty(&json)? + "\n";
     strandhead_io::write_atomic(&dir.join("head.json"), text.as_bytes()).context("writing head.json")?;
     Ok(())
+}
+
+/// scalp.obj: the scalp with its chart as texture coordinates (`vt` = the scalp UV, the disc
+/// of radius 0.5 about (0.5, 0.5)), so a density or colour map painted in that square lands
+/// where the hair reads it; normals from the whole head.
+fn scalp_obj(head: &Head) -> String {
+    use std::fmt::Write;
+    let s = &head.scalp;
+    let mut out = String::with_capacity(s.mesh.positions.len() * 90 + s.mesh.faces.len() * 40);
+    out.push_str("# strandhead scalp: metres, y up, +z forward; vt = scalp chart (u: right ear -> left ear, v: nape -> forehead)\n");
+    for p in &s.mesh.positions {
+        let _ = writeln!(out, "v {} {} {}", p.x, p.y, p.z);
+    }
+    for q in &s.uv {
+        let _ = writeln!(out, "vt {} {}", q.x, q.y);
+    }
+    for n in &s.normals {
+        let _ = writeln!(out, "vn {} {} {}", n.x, n.y, n.z);
+    }
+    out.push_str("g scalp\n");
+    for f in &s.mesh.faces {
+        let [a, b, c] = f.map(|i| i + 1);
+        let _ = writeln!(out, "f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}");
+    }
+    out
 }
