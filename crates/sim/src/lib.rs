@@ -12,15 +12,15 @@
 //! position-based dynamics (symplectic Euler prediction, then constraint projection,
 //! velocities from the position change), in `substeps` substeps per frame:
 //! - **Pinned roots** follow the rigid head pose exactly.
-//! - **Bend and twist** ("local shape matching"): every segment is pulled toward its rest
-//!   vector expressed in the frame of the segment before it; frames are parallel-transported
-//!   from a root frame that is rigidly attached to the head. The rest vectors are the
-//!   discrete Darboux information of the groom (turning angle and its direction about the
-//!   previous segment), so a helix keeps its radius, pitch and handedness: curls cannot
-//!   fall flat, because straightening is a violation of every constraint along the curl.
-//!   Torsion has no separate degree of freedom: the material frame is the transported
-//!   root frame, i.e. the rod is torsionally rigid relative to its root, which is what
-//!   keeps a curl's phase from unwinding.
+//! - **Bend and twist** (rest-direction matching): every segment is pulled toward its
+//!   groomed direction carried rigidly by the head, `x_j − x_{j−1} → R(t)(X_j − X_{j−1})`,
+//!   moving both ends (the root never). This is a linear, energy-non-increasing projection,
+//!   and it holds the whole groomed geometry, including a curl's radius, pitch, handedness
+//!   and phase (twist): curls cannot fall flat. A first version used the discrete Darboux
+//!   form (rest vectors in parallel-transported frames of the previous segment); it gained
+//!   energy from rounding (µm → mm drift at rest) and exploded under a head shake, so it
+//!   was replaced; the transported frames remain in [`rod::transported_frames`] for the
+//!   skinning.
 //! - **Root shape**: near the root (first `root_range` of the length) points are also pulled
 //!   toward the groomed shape carried by the head, fading to zero, like a clamped rod.
 //! - **Stretch** (inextensible): Gauss–Seidel distance constraints each iteration, then a
@@ -29,10 +29,11 @@
 //!   frame through the inverse pose) to stay `collision_margin` outside the head.
 //! - **Damping** (exponential velocity decay) and **air drag** against the wind,
 //!   perpendicular to the strand.
-//! - **Gravity pre-compensation**: the groom is a shape *under gravity*. Before the first
-//!   frame, a fixed-point iteration adjusts the rest vectors until one solver substep
-//!   from the groom at rest (zero velocity) leaves it unchanged, i.e. the groom is an
-//!   exact static equilibrium of the discrete dynamics under gravity (see [`Settle`]).
+//! - **Gravity pre-compensation**: the groom is a shape *under gravity*, so at rest its
+//!   elastic pre-load balances gravity. That pre-load is applied as a constant body force
+//!   fixed in the head's frame, opposite to gravity as felt at the start pose: the groom is
+//!   an exact equilibrium (see [`Settle`]); a nod changes the balance, a shake about the
+//!   vertical does not.
 //!
 //! ```
 //! use glam::Vec3;
