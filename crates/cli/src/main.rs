@@ -41,6 +41,8 @@ enum Command {
     Edit(cmd::edit::Args),
     /// Move a folder's hair onto another head (a head folder or a prompt) (see docs/EDIT.md).
     Transfer(cmd::transfer::Args),
+    /// Simulate the guide strands on a moving head → hair_anim.usda, frames/*.data, motion.gif.
+    Simulate(cmd::simulate::Args),
     /// Micro-benchmarks; each prints one JSON line.
     #[command(subcommand)]
     Bench(cmd::bench::BenchCommand),
@@ -66,6 +68,7 @@ fn main() {
         Command::Fit(a) => cmd::fit::run(a),
         Command::Edit(a) => cmd::edit::run(a),
         Command::Transfer(a) => cmd::transfer::run(a),
+        Command::Simulate(a) => cmd::simulate::run(a),
         Command::Bench(a) => cmd::bench::run(a),
         Command::Head(a) => cmd::head::run(a),
         Command::Assets(a) => cmd::assets::run(a),

@@ -11,6 +11,7 @@ pub mod hair;
 pub mod head;
 pub mod prism;
 pub mod render;
+pub mod simulate;
 pub mod styles;
 pub mod train_codec;
 pub mod transfer;
