@@ -6,7 +6,7 @@ use glam::{Vec2, Vec3};
 use strandhead_geom::StrandSet;
 use strandhead_hair::metrics::delaunay_pairs;
 use strandhead_head::Head;
-use strandhead_loss::{l_cur_per_strand, l_cur_targets, l_ori, l_sdf_inside, weights, PointAdam};
+use strandhead_loss::{l_bbox, l_cur_per_strand, l_cur_targets, l_ori, l_sdf_inside, weights, BBox, PointAdam};
 
 /// Hair is kept this far outside the head surface (metres); the metrics count a point as
 /// inside below −0.5 mm, so this leaves room for the SDF grid's interpolation error.
@@ -27,6 +27,9 @@ pub struct RelaxTargets {
     pub lr_per_segment: f64,
     /// Weight of L_ori (the paper's 1e4 keeps the flow; lower lets curls form faster).
     pub ori_weight: f64,
+    /// Keep inside this box with L_bbox (weight `weights::BBOX`), e.g. the generate
+    /// pipeline's box around the initial hair; `None` for edits, which may change the extent.
+    pub bbox: Option<BBox>,
 }
 
 /// Optimises the strands `selected` of `strands` (roots pinned, other strands untouched)
@@ -58,6 +61,9 @@ pub fn relax(head: &Head, strands: &mut StrandSet, root_uv: &[Vec2], selected: &
         l_sdf_inside(&sub, &head.sdf, HEAD_CLEARANCE, weights::COLLI, &mut g);
         if t.avoid_face {
             l_sdf_inside(&sub, &head.face_sdf, 0.0, weights::FACE, &mut g);
+        }
+        if let Some(b) = &t.bbox {
+            l_bbox(&sub, b, weights::BBOX, &mut g);
         }
         adam.step(&mut sub, &g);
     }

@@ -155,8 +155,14 @@ pub fn apply(head: &Head, groom: &mut Groom, edit: &Edit, opts: &EditOptions) ->
         projected_points: 0,
     };
     let avoid_face = !opts.fringe;
-    let relax_t =
-        |steps: usize| RelaxTargets { c_target: None, avoid_face, steps, lr_per_segment: 0.03, ori_weight: 1e4 };
+    let relax_t = |steps: usize| RelaxTargets {
+        c_target: None,
+        avoid_face,
+        steps,
+        lr_per_segment: 0.03,
+        ori_weight: 1e4,
+        bbox: None,
+    };
     let mut changed: Vec<usize> = selected.clone();
     match &edit.op {
         Op::Recolor(c) => {
@@ -199,6 +205,7 @@ pub fn apply(head: &Head, groom: &mut Groom, edit: &Edit, opts: &EditOptions) ->
                 steps: opts.curl_steps,
                 lr_per_segment: 0.04,
                 ori_weight: 1e3,
+                bbox: None,
             };
             report.projected_points = relax(head, &mut groom.strands, &groom.root_uv, &selected, &t);
             changed.clear();

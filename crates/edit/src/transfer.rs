@@ -102,6 +102,7 @@ pub fn transfer(
         steps: opts.steps,
         lr_per_segment: opts.lr_per_segment,
         ori_weight: 1e4,
+        bbox: None,
     };
     let moved = relax(dst, &mut out.strands, &out.root_uv, &all, &t);
     let report = TransferReport {

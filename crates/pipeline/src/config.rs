@@ -13,6 +13,7 @@ pub struct Config {
     pub guides: GuidesConfig,
     pub fit: FitStage,
     pub optimise: OptimiseStage,
+    pub refine: RefineStage,
     pub weights: LossWeights,
     pub geometry: GeometryConfig,
     pub colour: ColourConfig,
@@ -70,6 +71,9 @@ pub struct FitStage {
     pub steps: usize,
     /// Adam learning rate of the fit.
     pub lr: f64,
+    /// Add the library groom's strand detail that the codec cannot represent (library −
+    /// decoded fit, per point) back onto every decoded state (see docs/GENERATE.md).
+    pub keep_detail: bool,
 }
 
 /// Hair geometry optimisation: Adam on the latent map under the losses.
@@ -91,6 +95,26 @@ pub struct OptimiseStage {
     pub log_every: usize,
 }
 
+/// Point-space refinement after decoding: the decoder carries ~0.03–0.06 of curvature
+/// jitter on straight strands (the codec's reconstruction noise), which 40 latent steps do
+/// not remove. A short Adam run on the decoded points with L_cur per strand against
+/// C_target + L_ori (weight `weights.ori`) + L_colli + L_face, ended by a length-preserving
+/// projection out of the head and face volume (`strandhead_edit::relax`), brings C_mean to
+/// the target while keeping roots, flow and strand lengths. `steps = 0` switches it off
+/// (then the guides are exactly the decoder's output, projected out of the head).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RefineStage {
+    /// Adam steps on the points.
+    pub steps: usize,
+    /// Initial step as a fraction of the mean segment length (decays to 10 %).
+    pub lr_per_segment: f64,
+    /// Run only when the decoded guides miss C_target by more than this fraction
+    /// (|C_mean − C_target| / C_target); 0 always runs. Curly styles usually arrive on target
+    /// from the latent optimisation, and per-strand curvature targets would re-shape their coils.
+    pub tolerance: f64,
+}
+
 /// Loss weights λ (paper supplement).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -100,8 +124,8 @@ pub struct LossWeights {
     pub bbox: f64,
     pub face: f64,
     pub colli: f64,
-    /// Scale applied to the guidance hook's gradient (λ_SDS^normal = 1e-3 in the paper;
-    /// 1 means the hook's gradient is used as it comes).
+    /// Scale applied to the guidance hook's gradient. 1 uses it as it comes: the SDS hook
+    /// already weights its terms as the paper does (normal SDS 1e-3, depth SDS 1).
     pub guidance: f64,
 }
 
@@ -161,7 +185,7 @@ impl Default for GuidesConfig {
 }
 impl Default for FitStage {
     fn default() -> Self {
-        FitStage { resolution: 128, init_smoothness: 0.01, steps: 0, lr: 0.01 }
+        FitStage { resolution: 128, init_smoothness: 0.01, steps: 0, lr: 0.01, keep_detail: true }
     }
 }
 impl Default for OptimiseStage {
@@ -177,9 +201,14 @@ impl Default for OptimiseStage {
         }
     }
 }
+impl Default for RefineStage {
+    fn default() -> Self {
+        RefineStage { steps: 120, lr_per_segment: 0.02, tolerance: 0.1 }
+    }
+}
 impl Default for LossWeights {
     fn default() -> Self {
-        LossWeights { ori: 1e4, cur: 1e4, bbox: 1e3, face: 1e3, colli: 1e3, guidance: 1e-3 }
+        LossWeights { ori: 1e4, cur: 1e4, bbox: 1e3, face: 1e3, colli: 1e3, guidance: 1.0 }
     }
 }
 impl Default for GeometryConfig {
@@ -262,6 +291,13 @@ impl Config {
         pos(self.fit.lr, "fit.lr")?;
         pos(self.optimise.lr, "optimise.lr")?;
         pos(self.optimise.eps, "optimise.eps")?;
+        if self.refine.steps > MAX_ITERATIONS {
+            return Err(format!("refine.steps = {}: at most {MAX_ITERATIONS}", self.refine.steps));
+        }
+        if !(self.refine.lr_per_segment.is_finite() && (0.0..=1.0).contains(&self.refine.lr_per_segment)) {
+            return Err(format!("refine.lr_per_segment = {}: must be in [0, 1]", self.refine.lr_per_segment));
+        }
+        nonneg(self.refine.tolerance, "refine.tolerance")?;
         for (b, k) in [(self.optimise.beta1, "optimise.beta1"), (self.optimise.beta2, "optimise.beta2")] {
             if !(0.0..1.0).contains(&b) {
                 return Err(format!("{k} = {b}: must be in [0, 1)"));

@@ -294,6 +294,26 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
     let mut map = resumed_map.unwrap_or_else(|| fit_map.clone());
     let fit_json = serde_json::to_string(&fit_summary).unwrap_or_else(|_| "null".into());
     let decoder = NstDecoder::new(&codec, &uvs, &roots, &frames, res)?;
+    // Strand detail the codec cannot represent (tight coils, the library's flyaway combing,
+    // hem shapes): the per-point difference between the library groom and the decoded fit,
+    // added back to every decoded state as a constant, so the latent map carries the shape
+    // changes and the groom keeps its strand-level detail. Its gradient is the identity.
+    let detail: Option<Vec<Vec3>> = if cfg.fit.keep_detail {
+        let fitted = decoder.decode(&fit_map)?;
+        Some(library.strands.points().iter().zip(fitted.points()).map(|(l, f)| *l - *f).collect())
+    } else {
+        None
+    };
+    let with_detail = |mut s: StrandSet| -> StrandSet {
+        if let Some(d) = &detail {
+            if d.len() == s.num_points() {
+                for (p, r) in s.points_mut().iter_mut().zip(d) {
+                    *p += *r;
+                }
+            }
+        }
+        s
+    };
     let losses = Losses {
         head: &head,
         pairs: neighbour_pairs(&head, &library.strands),
@@ -303,7 +323,7 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
         cfg: cfg.clone(),
     };
     // The initial guides: decoded from the fitted map (before any optimisation step).
-    let init_strands = decoder.decode(&fit_map)?;
+    let init_strands = with_detail(decoder.decode(&fit_map)?);
     if start_step == 0 {
         if let Some(save) = checkpoint.as_mut() {
             let ck = Checkpoint {
@@ -332,12 +352,13 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
             return Err(PipelineError::Cancelled);
         }
         let fwd = decoder.forward(&map)?;
-        let mut grad = vec![Vec3::ZERO; fwd.strands.num_points()];
-        let mut rec = losses.eval(&fwd.strands, &mut grad);
+        let current = with_detail(fwd.strands.clone());
+        let mut grad = vec![Vec3::ZERO; current.num_points()];
+        let mut rec = losses.eval(&current, &mut grad);
         if let Some(h) = guidance.as_mut() {
             let mut g2 = vec![Vec3::ZERO; grad.len()];
             let l = h
-                .add_gradients(step, iters, &fwd.strands, &mut g2)
+                .add_gradients(step, iters, &current, &mut g2)
                 .map_err(|e| PipelineError::Guidance { name: h.name(), source: e })?;
             let w = cfg.weights.guidance as f32;
             for (a, b) in grad.iter_mut().zip(&g2) {
@@ -393,9 +414,30 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
         }
     }
     st.start("decode", 0);
-    let mut final_strands = decoder.decode(&map)?;
-    let projected =
-        if cfg.geometry.project_out { project_out(&head, &mut final_strands, !spec.hair.fringe) } else { 0 };
+    let mut final_strands = with_detail(decoder.decode(&map)?);
+    let mut projected = 0;
+    let off_target = {
+        let c = strandhead_geom::stats::c_mean(&final_strands) as f64;
+        let t = spec.hair.c_target as f64;
+        t > 0.0 && (c - t).abs() / t > cfg.refine.tolerance
+    };
+    if cfg.refine.steps > 0 && off_target {
+        st.start("refine", 0);
+        let uv: Vec<_> = library.roots.iter().map(|r| r.uv).collect();
+        let all: Vec<usize> = (0..final_strands.num_strands()).filter(|&i| final_strands.strand_len(i) > 1).collect();
+        let t = strandhead_edit::RelaxTargets {
+            c_target: Some(spec.hair.c_target as f64),
+            avoid_face: !spec.hair.fringe,
+            steps: cfg.refine.steps,
+            lr_per_segment: cfg.refine.lr_per_segment,
+            ori_weight: cfg.weights.ori,
+            bbox: losses.bbox,
+        };
+        projected += strandhead_edit::relax(&head, &mut final_strands, &uv, &all, &t);
+    }
+    if cfg.geometry.project_out {
+        projected += project_out(&head, &mut final_strands, !spec.hair.fringe);
+    }
     let mut g = vec![Vec3::ZERO; final_strands.num_points()];
     let mut final_record = losses.eval(&final_strands, &mut g);
     final_record.step = iters;

@@ -188,3 +188,40 @@ fn bald_prompt_gives_no_hair_and_no_error() {
     assert_eq!(g.report.metrics.strands, 0);
     assert!(g.report.acceptance.all());
 }
+
+/// Straight hair is the hardest case for the curvature target (codec jitter and the bends
+/// of pushing strands out of the head); the detail term and the refine stage must bring it
+/// within the issue's ±30 % with no point left inside the head, and the fit's detail must
+/// make the initial guides reproduce the library groom closely.
+#[test]
+fn straight_hair_meets_the_curvature_target_without_collisions() {
+    let assets = assets();
+    let mut cfg = small_config();
+    cfg.guides.strands = 300;
+    let prompt = "A mature European woman with medium-length, straight auburn hair";
+    let g = generate(Request { prompt, seed: 0, config: cfg.clone(), assets: &assets, codec: None }, Hooks::default())
+        .unwrap();
+    let m = &g.report.metrics;
+    assert!((m.c_mean - m.c_target).abs() / m.c_target < 0.3, "C_mean {} vs C_target {}", m.c_mean, m.c_target);
+    assert_eq!(m.collision_fraction, 0.0);
+    assert!(m.cs_ori >= 0.9, "CS_ori {}", m.cs_ori);
+    // With the detail kept, the initial guides are the library groom up to float rounding.
+    let init = &g.report.init_metrics;
+    assert!(
+        (init.c_mean - g.report.library_metrics.c_mean).abs() < 1e-3,
+        "{} vs {}",
+        init.c_mean,
+        g.report.library_metrics.c_mean
+    );
+    // Without the refine stage the same run misses the target (the stage is what fixes it).
+    cfg.refine.steps = 0;
+    let g0 =
+        generate(Request { prompt, seed: 0, config: cfg, assets: &assets, codec: None }, Hooks::default()).unwrap();
+    let m0 = &g0.report.metrics;
+    assert!(
+        (m0.c_mean - m0.c_target).abs() > (m.c_mean - m.c_target).abs(),
+        "refine did not help: {} vs {}",
+        m0.c_mean,
+        m.c_mean
+    );
+}
