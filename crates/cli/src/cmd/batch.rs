@@ -107,6 +107,7 @@ pub fn run(a: Args) -> Result<()> {
             quiet: a.quiet,
             no_turntable: a.no_turntable,
             assets: a.assets.clone(),
+            guidance: None,
         };
         match super::generate::run_with(&ga, None, &cancel) {
             Ok(g) => {

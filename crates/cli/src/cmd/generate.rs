@@ -49,6 +49,11 @@ pub struct Args {
     /// Folder with the unpacked head assets (default: $STRANDHEAD_ASSETS, the cache, or fetch).
     #[arg(long)]
     pub assets: Option<PathBuf>,
+    /// Diffusion mode: folder holding HumanNorm's models as diffusers folders
+    /// (normal-adapted-sd1.5/, depth-adapted-sd1.5/, …; docs/DIFFUSION.md). Adds normal and
+    /// depth SDS to the hair geometry stage. Without it the run is the prior mode.
+    #[arg(long, value_name = "DIR")]
+    pub guidance: Option<PathBuf>,
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -59,7 +64,11 @@ pub fn run(a: Args) -> Result<()> {
         // effect: our handler only sets the flag, the process exits through the error path.
         let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
     }
-    run_with(&a, None, &cancel).map(|_| ())
+    let hook: Option<Box<dyn GuidanceHook>> = match &a.guidance {
+        Some(dir) => Some(Box::new(super::guidance::load(dir, &a.prompt, a.assets.as_deref())?)),
+        None => None,
+    };
+    run_with(&a, hook, &cancel).map(|_| ())
 }
 
 /// The effective configuration of a run: the file (if any), then the flags.

@@ -7,6 +7,7 @@ pub mod edit;
 pub mod eval;
 pub mod fit;
 pub mod generate;
+pub mod guidance;
 pub mod hair;
 pub mod head;
 pub mod prism;
