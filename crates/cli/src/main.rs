@@ -38,6 +38,7 @@ enum Command {
     /// Fit a neural scalp texture to a groom on a head folder → nst.safetensors, hair_guides.data, fit_error.json.
     Fit(cmd::fit::Args),
     /// Edit a generated folder's hair: cut, curl, recolor, thin, densify, comb, by region (see docs/EDIT.md).
+    #[command(after_help = cmd::edit::OPS_HELP)]
     Edit(cmd::edit::Args),
     /// Move a folder's hair onto another head (a head folder or a prompt) (see docs/EDIT.md).
     Transfer(cmd::transfer::Args),

@@ -17,6 +17,21 @@ use strandhead_head::Head;
 use strandhead_pipeline::{Acceptance, ColourModel, Config, Generated, LossRecord, Report};
 use strandhead_spec::Spec;
 
+/// The operations, for `strandhead edit --help`.
+pub const OPS_HELP: &str = "Operations (applied in the order given; options go before them):
+  --cut LENGTH_M          trim every strand to at most LENGTH_M
+  --cut-plane HEIGHT_M    trim below a horizontal plane HEIGHT_M above the chin (bob line)
+  --scale-length F        trim to F*L (F < 1) or grow the tips on (F > 1)
+  --curl C_TARGET         re-optimise each strand's mean curvature to C_TARGET (L_cur per strand)
+  --straighten            the same with the straight target 0.02
+  --recolor NAME|#RRGGBB  a colour word (\"honey blonde\", \"auburn\", ...) or hex
+  --thin F                remove the fraction F of the strands (seeded)
+  --densify N             add N guides between neighbouring ones
+  --comb DIR              bend near the roots towards front|back|left|right|up|down|X,Y,Z
+  --region R              front|back|left|right|top|all: restricts the operations after it
+
+Example: strandhead edit long -o bob --region front --cut 0.1 --region all --comb back";
+
 #[derive(clap::Args)]
 pub struct Args {
     /// A folder written by `strandhead generate` (or `edit` / `transfer`).
