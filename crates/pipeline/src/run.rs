@@ -498,10 +498,11 @@ pub fn project_out(head: &Head, strands: &mut StrandSet, avoid_face: bool) -> us
     let mut moved = vec![false; strands.num_points()];
     let offsets = strands.offsets().to_vec();
     let pts = strands.points_mut();
-    let push = |p: &mut Vec3| -> bool {
+    // A few Newton steps along the SDF gradient to just past the clearance.
+    let push_out_of = |sdf: &strandhead_geom::sdf::SdfGrid, p: &mut Vec3| -> bool {
         let mut any = false;
         for _ in 0..4 {
-            let (v, g) = head.sdf.value_grad(*p);
+            let (v, g) = sdf.value_grad(*p);
             if v >= PROJECT_CLEARANCE_M {
                 break;
             }
@@ -512,21 +513,12 @@ pub fn project_out(head: &Head, strands: &mut StrandSet, avoid_face: bool) -> us
             *p += g * ((PROJECT_CLEARANCE_M + 1e-4 - v) / gl);
             any = true;
         }
-        if avoid_face {
-            for _ in 0..4 {
-                let (v, g) = head.face_sdf.value_grad(*p);
-                if v >= PROJECT_CLEARANCE_M {
-                    break;
-                }
-                let gl = g.length_squared();
-                if gl.is_nan() || gl <= 1e-12 {
-                    break;
-                }
-                *p += g * ((PROJECT_CLEARANCE_M + 1e-4 - v) / gl);
-                any = true;
-            }
-        }
         any
+    };
+    let push = |p: &mut Vec3| -> bool {
+        let head_moved = push_out_of(&head.sdf, p);
+        let face_moved = avoid_face && push_out_of(&head.face_sdf, p);
+        head_moved || face_moved
     };
     for round in 0..4 {
         let mut hit = vec![false; pts.len()];
