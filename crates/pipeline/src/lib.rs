@@ -34,4 +34,6 @@ pub use error::PipelineError;
 pub use guidance::GuidanceHook;
 pub use metrics::{Acceptance, Metrics};
 pub use progress::{Progress, Silent};
-pub use run::{generate, project_out, FitSummary, Generated, Hooks, LossRecord, Report, Request, POINTS};
+pub use run::{
+    clamp_into_box, generate, project_out, FitSummary, Generated, Hooks, LossRecord, Report, Request, POINTS,
+};

@@ -436,6 +436,11 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
         projected += strandhead_edit::relax(&head, &mut final_strands, &uv, &all, &t);
     }
     if cfg.geometry.project_out {
+        // The box first (points a millimetre or so beyond it after the optimisation), then
+        // out of the head and face volume, which matter more if the two disagree.
+        if let Some(b) = &losses.bbox {
+            projected += clamp_into_box(&mut final_strands, b);
+        }
         projected += project_out(&head, &mut final_strands, !spec.hair.fringe);
     }
     let mut g = vec![Vec3::ZERO; final_strands.num_points()];
@@ -483,6 +488,24 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
     };
     let nst = Nst { resolution: res, channels: codec.latent_dim(), map };
     Ok(Generated { spec, head, library, guides, dense: Some(dense), colours, nst: Some(nst), report })
+}
+
+/// Moves every non-root point outside `b` to the nearest point of the box (L_bbox's hard
+/// form); returns how many moved.
+pub fn clamp_into_box(strands: &mut StrandSet, b: &strandhead_loss::BBox) -> usize {
+    let offsets = strands.offsets().to_vec();
+    let pts = strands.points_mut();
+    let mut moved = 0;
+    for s in 0..offsets.len().saturating_sub(1) {
+        for p in &mut pts[(offsets[s] + 1).min(offsets[s + 1])..offsets[s + 1]] {
+            let c = p.clamp(b.min, b.max);
+            if c != *p {
+                *p = c;
+                moved += 1;
+            }
+        }
+    }
+    moved
 }
 
 /// Clearance the final projection leaves between hair and skin (metres): above the
