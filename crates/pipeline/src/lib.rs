@@ -2,7 +2,9 @@
 //! It owns the staged run — prompt → spec → parametric head → library groom → neural
 //! scalp texture fit → optimisation of the texture under the paper's losses (L_ori, L_cur,
 //! L_bbox, L_face, L_colli, from `strandhead-loss`) plus an optional [`GuidanceHook`] →
-//! decoded guides → dense hair → strand colour ([`colour`]) — its TOML [`Config`], the
+//! decoded guides (plus the library's strand detail the codec cannot represent) → a
+//! point-space refine when C_mean misses its target (`strandhead_edit::relax`) → final
+//! projection → dense hair → strand colour ([`colour`]) — its TOML [`Config`], the
 //! [`Report`] with metrics and loss curve, and [`Checkpoint`]s for resuming.
 //!
 //! It must not know about files other than its own checkpoint bytes, the command line,
