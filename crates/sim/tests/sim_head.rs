@@ -130,7 +130,7 @@ fn shake(prompt: &str, frames: usize) -> ShakeRun {
 }
 
 #[test]
-#[ignore = "known failure: the guides go unstable after ~0.5 s of shake (lengths 40 %, C_mean doubles); see docs/SIMULATE.md"]
+#[ignore = "known failure: under a shake segment lengths reach 2.1 % (target 1 %) and straight-hair C_mean rises 26 % (limit 15 %); see docs/SIMULATE.md"]
 fn head_shake_keeps_lengths_collisions_energy_and_curls() {
     for prompt in ["long straight hair", "long curly hair"] {
         let r = shake(prompt, 72);
