@@ -66,7 +66,8 @@ pub struct UsdMesh<'a> {
     pub colors: Option<VertexColors<'a>>,
 }
 
-fn check_prim_name(n: &str, file: &str) -> Result<(), IoError> {
+/// A USD prim name is `[A-Za-z_][A-Za-z0-9_]*`; anything else would make the stage unreadable.
+pub(crate) fn check_prim_name(n: &str, file: &str) -> Result<(), IoError> {
     let mut b = n.bytes();
     let ok = matches!(b.next(), Some(c) if c.is_ascii_alphabetic() || c == b'_')
         && b.all(|c| c.is_ascii_alphanumeric() || c == b'_');
@@ -111,11 +112,19 @@ fn push_int(out: &mut String, v: u64) {
     out.push_str(&v.to_string());
 }
 
+/// Axis-aligned bounds `[min, max]` of `pts` (zeros when empty), as USD's `extent` wants them.
+pub(crate) fn extent(pts: &[Vec3]) -> [Vec3; 2] {
+    match pts.first() {
+        Some(&f) => {
+            let (lo, hi) = pts.iter().fold((f, f), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+            [lo, hi]
+        }
+        None => [Vec3::ZERO; 2],
+    }
+}
+
 fn push_extent(out: &mut String, pts: &[Vec3]) {
-    let (lo, hi) = match pts.first() {
-        Some(&f) => pts.iter().fold((f, f), |(lo, hi), p| (lo.min(*p), hi.max(*p))),
-        None => (Vec3::ZERO, Vec3::ZERO),
-    };
+    let [lo, hi] = extent(pts);
     out.push_str("        float3[] extent = ");
     push_tuple_array(out, [lo.to_array(), hi.to_array()].into_iter());
     out.push('\n');

@@ -109,27 +109,6 @@ fn push_ints(out: &mut String, vals: impl Iterator<Item = usize>, indent: &str) 
     out.push(']');
 }
 
-fn extent(pts: &[Vec3]) -> [Vec3; 2] {
-    match pts.first() {
-        Some(&f) => {
-            let (lo, hi) = pts.iter().fold((f, f), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
-            [lo, hi]
-        }
-        None => [Vec3::ZERO; 2],
-    }
-}
-
-fn check_name(n: &str, file: &str) -> Result<(), IoError> {
-    let mut b = n.bytes();
-    let ok = matches!(b.next(), Some(c) if c.is_ascii_alphabetic() || c == b'_')
-        && b.all(|c| c.is_ascii_alphanumeric() || c == b'_');
-    if ok {
-        Ok(())
-    } else {
-        Err(IoError::invalid(file, format!("{n:?} is not a valid USD prim name")))
-    }
-}
-
 /// Encodes an animated stage (see the module docs); `name` labels errors.
 ///
 /// ```
@@ -144,7 +123,7 @@ fn check_name(n: &str, file: &str) -> Result<(), IoError> {
 /// assert!(text.contains("points.timeSamples") && text.contains("1: [(0, 1.7, 0), (0.01, 1.6, 0.05)]"));
 /// ```
 pub fn encode_curve_animation(a: &CurveAnimation<'_>, name: &str) -> Result<Vec<u8>, IoError> {
-    check_name(a.root_name, name)?;
+    crate::usda::check_prim_name(a.root_name, name)?;
     let s = a.strands;
     let np = s.num_points();
     if a.frames.is_empty() {
@@ -222,7 +201,7 @@ pub fn encode_curve_animation(a: &CurveAnimation<'_>, name: &str) -> Result<Vec<
         out.push_str("        }\n        uniform token[] xformOpOrder = [\"xformOp:transform\"]\n\n");
         let ind = "                ";
         out.push_str("        def Mesh \"Mesh\"\n        {\n            float3[] extent = ");
-        push_vec3s(&mut out, &extent(&h.mesh.positions), ind);
+        push_vec3s(&mut out, &crate::usda::extent(&h.mesh.positions), ind);
         out.push_str("\n            int[] faceVertexCounts = ");
         push_ints(&mut out, std::iter::repeat_n(3, h.mesh.faces.len()), ind);
         out.push_str("\n            int[] faceVertexIndices = ");
@@ -258,7 +237,7 @@ pub fn encode_curve_animation(a: &CurveAnimation<'_>, name: &str) -> Result<Vec<
     out.push_str("        float3[] extent.timeSamples = {\n");
     for (f, pts) in a.frames.iter().enumerate() {
         let _ = write!(out, "            {f}: ");
-        push_vec3s(&mut out, &extent(pts), ind);
+        push_vec3s(&mut out, &crate::usda::extent(pts), ind);
         out.push_str(",\n");
     }
     out.push_str("        }\n        point3f[] points.timeSamples = {\n");
