@@ -9,6 +9,8 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+/// `strandhead batch`'s arguments: the prompts file, the output folder, the shard, and the
+/// same run options as `generate` (applied to every prompt).
 #[derive(clap::Args)]
 pub struct Args {
     /// Text file, one prompt per line (empty lines and lines starting with # are skipped).
@@ -19,26 +21,8 @@ pub struct Args {
     /// Run only the prompts with index % N == I (0-based I).
     #[arg(long, default_value = "0/1")]
     pub shard: String,
-    /// Seed for every prompt.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    #[arg(long)]
-    pub strands: Option<usize>,
-    #[arg(long)]
-    pub dense: Option<usize>,
-    #[arg(long)]
-    pub iters: Option<usize>,
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Skip prompts whose folder already holds a report.json; resume interrupted ones.
-    #[arg(long)]
-    pub resume: bool,
-    #[arg(long, short = 'q')]
-    pub quiet: bool,
-    #[arg(long)]
-    pub no_turntable: bool,
-    #[arg(long)]
-    pub assets: Option<PathBuf>,
+    #[command(flatten)]
+    pub opts: super::generate::GenerateOptions,
 }
 
 /// Parses "I/N".
@@ -91,25 +75,15 @@ pub fn run(a: Args) -> Result<()> {
             bail!("interrupted after {} prompts", results.len());
         }
         let dir = a.out.join(format!("{idx:03}-{}", slug(prompt)));
-        if a.resume && dir.join("report.json").is_file() {
+        if a.opts.resume && dir.join("report.json").is_file() {
             results.push(serde_json::json!({"index": idx, "prompt": prompt, "dir": dir, "status": "skipped (done)"}));
             continue;
         }
-        let ga = super::generate::Args {
-            prompt: prompt.to_string(),
-            out: dir.clone(),
-            seed: a.seed,
-            strands: a.strands,
-            dense: a.dense,
-            iters: a.iters,
-            config: a.config.clone(),
-            resume: a.resume,
-            quiet: a.quiet,
-            no_turntable: a.no_turntable,
-            assets: a.assets.clone(),
-            guidance: None,
-        };
-        match super::generate::run_with(&ga, None, &cancel) {
+        let ga = super::generate::Args { prompt: prompt.to_string(), out: dir.clone(), opts: a.opts.clone() };
+        // The hook is built per prompt: the SDS text conditioning is the prompt's.
+        let run = super::generate::guidance_hook(&a.opts, prompt)
+            .and_then(|hook| super::generate::run_with(&ga, hook, &cancel));
+        match run {
             Ok(g) => {
                 let r = &g.report;
                 results.push(serde_json::json!({

@@ -15,6 +15,7 @@ use std::time::Instant;
 use strandhead_io::{ColorSpace, Groom, StrandColors, UsdMesh, UsdOptions, VertexColors};
 use strandhead_pipeline::{Checkpoint, Config, Generated, GuidanceHook, Hooks, Progress, Request};
 
+/// `strandhead generate`'s arguments: the prompt, the output folder and every run option.
 #[derive(clap::Args, Clone)]
 pub struct Args {
     /// The prompt, e.g. "A man with short curly black hair".
@@ -22,6 +23,14 @@ pub struct Args {
     /// Output folder (created; an existing one is replaced only once the new one is complete).
     #[arg(short = 'o', long = "out")]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub opts: GenerateOptions,
+}
+
+/// The options of one generate run, shared by `generate` and `batch` (which flattens them,
+/// so both commands take the same flags with the same meaning).
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct GenerateOptions {
     /// Seed for every random choice.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -37,7 +46,8 @@ pub struct Args {
     /// TOML file with any of the pipeline's settings (see docs/GENERATE.md).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Continue from the checkpoint an interrupted run of the same prompt/seed/config left.
+    /// Continue from the checkpoint an interrupted run of the same prompt/seed/config left
+    /// (batch: also skips prompts whose folder already holds a report.json).
     #[arg(long)]
     pub resume: bool,
     /// Print nothing but errors.
@@ -56,6 +66,14 @@ pub struct Args {
     pub guidance: Option<PathBuf>,
 }
 
+/// The SDS hook `opts` asks for with `prompt` (None in the prior mode).
+pub fn guidance_hook(opts: &GenerateOptions, prompt: &str) -> Result<Option<Box<dyn GuidanceHook>>> {
+    Ok(match &opts.guidance {
+        Some(dir) => Some(Box::new(super::guidance::load(dir, prompt, opts.assets.as_deref())?)),
+        None => None,
+    })
+}
+
 pub fn run(a: Args) -> Result<()> {
     let cancel = Arc::new(AtomicBool::new(false));
     {
@@ -64,15 +82,12 @@ pub fn run(a: Args) -> Result<()> {
         // effect: our handler only sets the flag, the process exits through the error path.
         let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
     }
-    let hook: Option<Box<dyn GuidanceHook>> = match &a.guidance {
-        Some(dir) => Some(Box::new(super::guidance::load(dir, &a.prompt, a.assets.as_deref())?)),
-        None => None,
-    };
+    let hook = guidance_hook(&a.opts, &a.prompt)?;
     run_with(&a, hook, &cancel).map(|_| ())
 }
 
 /// The effective configuration of a run: the file (if any), then the flags.
-pub fn effective_config(a: &Args) -> Result<Config> {
+pub fn effective_config(a: &GenerateOptions) -> Result<Config> {
     let mut cfg = match &a.config {
         Some(p) => {
             let text = std::fs::read_to_string(p).with_context(|| format!("--config {}: reading", p.display()))?;
@@ -107,22 +122,23 @@ pub fn run_with(a: &Args, guidance: Option<Box<dyn GuidanceHook + '_>>, cancel: 
     if a.prompt.trim().is_empty() {
         bail!("the prompt is empty: describe the person and the hair, e.g. \"A man with short curly black hair\"");
     }
-    let cfg = effective_config(a)?;
+    let o = &a.opts;
+    let cfg = effective_config(o)?;
     // Fail on an unusable output folder before minutes of work.
     let probe =
         crate::outdir::Staging::new(&a.out).with_context(|| format!("-o {}: cannot write there", a.out.display()))?;
     drop(probe);
-    let assets = strandhead_head::Assets::locate_or_fetch(a.assets.as_deref()).context("locating the head assets")?;
+    let assets = strandhead_head::Assets::locate_or_fetch(o.assets.as_deref()).context("locating the head assets")?;
     let ck_dir = checkpoint_dir(&a.out)?;
     let ck_path = ck_dir.join("checkpoint.safetensors");
-    let resume = if a.resume {
+    let resume = if o.resume {
         match std::fs::read(&ck_path) {
             Ok(bytes) => Some(
                 Checkpoint::from_bytes(&bytes, &ck_path.display().to_string())
                     .map_err(|e| anyhow::anyhow!("--resume: {e}"))?,
             ),
             Err(_) => {
-                if !a.quiet {
+                if !o.quiet {
                     eprintln!(
                         "generate: --resume: no checkpoint at {}; starting from the beginning",
                         ck_path.display()
@@ -134,7 +150,7 @@ pub fn run_with(a: &Args, guidance: Option<Box<dyn GuidanceHook + '_>>, cancel: 
     } else {
         None
     };
-    let mut progress = make_progress(a.quiet);
+    let mut progress = make_progress(o.quiet);
     let ck_dir2 = ck_dir.clone();
     let save = move |ck: &Checkpoint| -> Result<(), String> {
         std::fs::create_dir_all(&ck_dir2).map_err(|e| format!("creating {}: {e}", ck_dir2.display()))?;
@@ -148,7 +164,7 @@ pub fn run_with(a: &Args, guidance: Option<Box<dyn GuidanceHook + '_>>, cancel: 
         resume,
         cancel: Some(cancel),
     };
-    let req = Request { prompt: &a.prompt, seed: a.seed, config: cfg.clone(), assets: &assets, codec: None };
+    let req = Request { prompt: &a.prompt, seed: o.seed, config: cfg.clone(), assets: &assets, codec: None };
     let mut g = strandhead_pipeline::generate(req, hooks).map_err(|e| match e {
         strandhead_pipeline::PipelineError::Cancelled => {
             anyhow::anyhow!("interrupted; nothing was written to {} (continue with --resume)", a.out.display())
@@ -156,13 +172,13 @@ pub fn run_with(a: &Args, guidance: Option<Box<dyn GuidanceHook + '_>>, cancel: 
         e => anyhow::Error::new(e).context("generating"),
     })?;
     let staging = crate::outdir::Staging::new(&a.out)?;
-    write_outputs(staging.path(), &mut g, &cfg, !a.no_turntable, progress.as_mut(), cancel)?;
+    write_outputs(staging.path(), &mut g, &cfg, !o.no_turntable, progress.as_mut(), cancel)?;
     if cancel.load(Ordering::Relaxed) {
         bail!("interrupted; nothing was written to {} (continue with --resume)", a.out.display());
     }
     staging.commit()?;
     let _ = std::fs::remove_dir_all(&ck_dir);
-    if !a.quiet {
+    if !o.quiet {
         let r = &g.report;
         let m = &r.metrics;
         let total: f64 = r.timings_s.values().sum();
