@@ -325,7 +325,19 @@ pub struct HairSpec {
 
 impl Default for HairSpec {
     fn default() -> Self {
-        let style = Style::Crew;
+        HairSpec::base(Style::Crew)
+    }
+}
+
+impl HairSpec {
+    /// True when there is no hair to grow.
+    pub fn is_bald(&self) -> bool {
+        self.style == Style::Bald
+    }
+
+    /// The neutral starting point the parser refines: `style`'s length and curliness, no
+    /// parting, no fringe, default colour.
+    fn base(style: Style) -> HairSpec {
         let length = style.default_length(false);
         let curliness = style.default_curliness();
         HairSpec {
@@ -341,27 +353,14 @@ impl Default for HairSpec {
             fringe: false,
         }
     }
-}
-
-impl HairSpec {
-    /// True when there is no hair to grow.
-    pub fn is_bald(&self) -> bool {
-        self.style == Style::Bald
-    }
 
     /// A spec for `style` with that style's defaults (used by style sweeps and `styles`).
     pub fn for_style(style: Style) -> HairSpec {
-        let length = style.default_length(false);
-        let curliness = style.default_curliness();
         HairSpec {
-            style,
-            length,
-            length_m: length.typical_m(),
-            curliness,
-            c_target: if style == Style::Bald { 0.0 } else { curliness.c_target() },
+            c_target: if style == Style::Bald { 0.0 } else { style.default_curliness().c_target() },
             parting: default_parting(style),
             volume: if style == Style::Afro { 1.3 } else { 1.0 },
-            ..HairSpec::default()
+            ..HairSpec::base(style)
         }
     }
 }
