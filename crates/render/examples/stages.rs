@@ -44,19 +44,15 @@ fn bench_head() -> (strandhead_geom::TriMesh, glam::Vec3, glam::Vec3) {
         .and_then(|a| Head::build(&strandhead_spec::head_words::HeadSpec::default(), &a).map_err(|e| e.to_string()));
     match real {
         Ok(head) => {
-            let (_, hi) = head.mesh.bounds().unwrap();
-            let upper: Vec<glam::Vec3> = head.mesh.positions.iter().copied().filter(|p| p.y > hi.y - 0.12).collect();
-            let (lo_u, hi_u) = upper.iter().fold((upper[0], upper[0]), |(l, h), p| (l.min(*p), h.max(*p)));
-            let r = glam::Vec3::new(0.5 * (hi_u.x - lo_u.x), 0.115, 0.5 * (hi_u.z - lo_u.z));
-            let c = glam::Vec3::new(0.5 * (lo_u.x + hi_u.x), hi.y - r.y, 0.5 * (lo_u.z + hi_u.z));
+            let (c, r) = shapes::cranium_ellipsoid(&head.mesh).unwrap();
             println!("head: MakeHuman default head, {} triangles", head.mesh.faces.len());
             (head.mesh, c, r)
         }
         Err(e) => {
             println!("head: ellipsoid stand-in (no MakeHuman head: {e})");
             let head = shapes::standin_head();
-            let (lo, hi) = head.bounds().unwrap();
-            (head, 0.5 * (lo + hi), 0.5 * (hi - lo))
+            let (c, r) = shapes::cranium_ellipsoid(&head).unwrap();
+            (head, c, r)
         }
     }
 }
@@ -66,8 +62,8 @@ fn bench_head() -> (strandhead_geom::TriMesh, glam::Vec3, glam::Vec3) {
 fn bench_head() -> (strandhead_geom::TriMesh, glam::Vec3, glam::Vec3) {
     println!("head: ellipsoid stand-in (build with --features real-head for the MakeHuman head)");
     let head = shapes::standin_head();
-    let (lo, hi) = head.bounds().unwrap();
-    (head, 0.5 * (lo + hi), 0.5 * (hi - lo))
+    let (c, r) = shapes::cranium_ellipsoid(&head).unwrap();
+    (head, c, r)
 }
 
 fn main() {

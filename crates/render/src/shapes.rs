@@ -58,6 +58,23 @@ pub fn standin_head() -> TriMesh {
     ellipsoid(Vec3::new(0.0, 1.72, 0.0), Vec3::new(0.078, 0.115, 0.098), 86, 176)
 }
 
+/// The ellipsoid a synthetic groom ([`groom_on_ellipsoid`]) is rooted on for an arbitrary
+/// head mesh (y up): for the ellipsoid stand-in its own bounding ellipsoid; for a real head
+/// (which has a neck and a face below the cranium) the box of the vertices within 0.12 m of
+/// the top, with a 0.115 m vertical semi-axis ending at the top of the head. `None` for an
+/// empty mesh.
+pub fn cranium_ellipsoid(head: &TriMesh) -> Option<(Vec3, Vec3)> {
+    let (lo, hi) = head.bounds()?;
+    let upper = head.positions.iter().copied().filter(|p| p.y > hi.y - 0.12);
+    let (lo_u, hi_u) = upper.fold((hi, lo), |(l, h), p| (l.min(p), h.max(p)));
+    if hi.y - lo.y <= 0.24 {
+        // Head-sized or smaller (the stand-in): the whole mesh is the cranium.
+        return Some((0.5 * (lo + hi), 0.5 * (hi - lo)));
+    }
+    let r = Vec3::new(0.5 * (hi_u.x - lo_u.x), 0.115, 0.5 * (hi_u.z - lo_u.z));
+    Some((Vec3::new(0.5 * (lo_u.x + hi_u.x), hi.y - r.y, 0.5 * (lo_u.z + hi_u.z)), r))
+}
+
 /// A seeded synthetic groom on an ellipsoidal head (centre `center`, semi-axes `radii`):
 /// `strands` strands of `points` points, rooted on the crown and back of the head (the
 /// face, front of the ellipsoid below the hairline, is left bare), leaving along the
@@ -129,6 +146,15 @@ mod tests {
         assert!(b.is_closed_consistent());
         assert!((b.signed_volume() - 6.0).abs() < 1e-6);
         assert_eq!(standin_head().faces.len(), 29_920);
+        // The stand-in's groom ellipsoid is the stand-in itself.
+        let (c, r) = cranium_ellipsoid(&standin_head()).unwrap();
+        assert!(
+            (c - Vec3::new(0.0, 1.72, 0.0)).length() < 1e-4 && (r - Vec3::new(0.078, 0.115, 0.098)).length() < 1e-3
+        );
+        // A tall body: the cranium's ellipsoid ends at its top and is 0.23 m tall.
+        let tall = ellipsoid(Vec3::ZERO, Vec3::new(0.1, 0.5, 0.1), 40, 40);
+        let (c, r) = cranium_ellipsoid(&tall).unwrap();
+        assert!((c.y + r.y - 0.5).abs() < 1e-4 && (r.y - 0.115).abs() < 1e-6 && r.x < 0.1, "{c} {r}");
     }
 
     #[test]

@@ -313,7 +313,8 @@ pub struct BenchArgs {
     /// Timed runs (the median is reported).
     #[arg(long, default_value_t = 9, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub runs: u32,
-    /// Head mesh (.obj / .ply); default: a 29 920-triangle ellipsoid stand-in.
+    /// Head mesh (.obj / .ply); default: the default MakeHuman head when its assets are
+    /// available, else a 29 920-triangle ellipsoid stand-in (the JSON's "head" says which).
     #[arg(long)]
     pub head: Option<PathBuf>,
     /// Rasterise back faces too (nvdiffrast's default); by default they are culled.
@@ -352,15 +353,30 @@ fn export_scene(
     Ok(())
 }
 
+/// The benchmark's default head: the default MakeHuman head when its assets can be found
+/// (`"makehuman"`), else the 29 920-triangle ellipsoid stand-in (`"standin"`, with a note on
+/// stderr saying why).
+fn bench_head() -> (TriMesh, &'static str) {
+    let real = strandhead_head::Assets::locate_or_fetch(None).map_err(anyhow::Error::from).and_then(|assets| {
+        Ok(strandhead_head::Head::build(&strandhead_spec::head_words::HeadSpec::default(), &assets)?)
+    });
+    match real {
+        Ok(head) => (head.mesh, "makehuman"),
+        Err(e) => {
+            eprintln!("bench render: no MakeHuman head ({e:#}); timing the ellipsoid stand-in instead");
+            (shapes::standin_head(), "standin")
+        }
+    }
+}
+
 /// `strandhead bench render`: normal pass (rasterize + interpolate + normalise + antialias)
 /// forward and backward of a head plus prism hair, from a HumanNorm front camera.
 pub fn run_bench(a: BenchArgs) -> anyhow::Result<()> {
-    let head = match &a.head {
-        Some(p) => strandhead_io::read_mesh(p).with_context(|| format!("reading {}", p.display()))?.mesh,
-        None => shapes::standin_head(),
+    let (head, head_name) = match &a.head {
+        Some(p) => (strandhead_io::read_mesh(p).with_context(|| format!("reading {}", p.display()))?.mesh, "file"),
+        None => bench_head(),
     };
-    let (lo, hi) = head.bounds().context("the head mesh is empty")?;
-    let (c, radii) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+    let (c, radii) = shapes::cranium_ellipsoid(&head).context("the head mesh is empty")?;
     let groom = shapes::groom_on_ellipsoid(c, radii, a.strands as usize, 100, 1);
     let mut positions = head.positions.clone();
     let mut normals = head.vertex_normals();
@@ -408,13 +424,14 @@ pub fn run_bench(a: BenchArgs) -> anyhow::Result<()> {
     let r3 = |x: f64| (x * 1e3).round() / 1e3;
     // Written by hand to keep the documented key order (serde_json sorts keys).
     println!(
-        "{{\"triangles\":{},\"size\":{},\"forward_ms\":{},\"backward_ms\":{},\"topology_ms\":{},\"covered_pixels\":{},\"head_triangles\":{},\"cull_back\":{}}}",
+        "{{\"triangles\":{},\"size\":{},\"forward_ms\":{},\"backward_ms\":{},\"topology_ms\":{},\"covered_pixels\":{},\"head\":\"{}\",\"head_triangles\":{},\"cull_back\":{}}}",
         faces.len(),
         size,
         r3(forward_ms),
         r3(backward_ms),
         r3(topology_ms),
         covered,
+        head_name,
         head.faces.len(),
         !a.no_cull
     );
