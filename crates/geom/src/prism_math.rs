@@ -440,9 +440,15 @@ impl<T: Real> Frames<T> {
     pub fn compute(&mut self, points: &[V3<T>], reference: Reference<T>) {
         let p = self.len;
         assert!(points.len() == p && p >= 2);
-        for (j, q) in points.iter().enumerate() {
-            (self.px[j], self.py[j], self.pz[j]) = (q.x, q.y, q.z);
+        {
+            // Every slice cut to `p` so the copy has no bounds checks (and vectorizes).
+            let (px, py, pz) = (&mut self.px[..p], &mut self.py[..p], &mut self.pz[..p]);
+            for (((q, x), y), z) in points.iter().zip(px).zip(py).zip(pz) {
+                (*x, *y, *z) = (q.x, q.y, q.z);
+            }
         }
+        // Does any point need pass 2? Or-reduced in pass 1 (it vectorizes), not searched after.
+        let mut any_bad = false;
         // Pass 1, branch-free so it vectorizes: the frame wherever direction and reference
         // are well-conditioned; r_live = 0 marks points that need pass 2.
         {
@@ -476,11 +482,15 @@ impl<T: Real> Frames<T> {
                 (nx[j], ny[j], nz[j]) = (m.x * im, m.y * im, m.z * im);
                 (rx[j], ry[j], rz[j]) = (r.x, r.y, r.z);
                 rl[j] = if ok { T::ONE } else { T::ZERO };
+                any_bad |= !ok;
                 inv_d[j] = id;
                 inv_m[j] = im;
             }
         }
         // Pass 2, sequential: resolve the (rare) ill-conditioned points root to tip.
+        if !any_bad {
+            return;
+        }
         let Some(first_bad) = self.r_live.iter().position(|&l| l == T::ZERO) else { return };
         let first_u = (0..p).find(|&j| self.inv_d[j] > T::ZERO).map(|j| self.get(j).u);
         let seed = (0..p).find(|&j| self.r_live[j] > T::ZERO).map(|j| self.get(j));
