@@ -107,7 +107,7 @@ pub fn densify(head: &dyn HeadSurface, guides: &Guides, count: usize, seed: u64)
                     root.position + *rel / wsum * scale + wob
                 })
                 .collect();
-            push_out(head, &mut pts, root.normal, avoid_face, lay.c.x, true, bounds);
+            push_out(head, &mut pts, root.normal, avoid_face, lay.c.x, bounds);
             pts[0] = root.position;
             (pts, g0 as u32, used > 1)
         })

@@ -19,7 +19,7 @@
 //! 4. **Clean-up**: a final push out of the head (1 mm clearance) and of the face volume,
 //!    then arc-length resampling to exactly P points.
 
-use crate::roots::{sample_roots, Root};
+use crate::roots::{sample_roots, Root, ROOT_STANDOFF};
 use crate::style::{Cut, Flow, StyleParams};
 use crate::surface::{HeadLandmarks, HeadSurface};
 use glam::Vec3;
@@ -30,10 +30,18 @@ use strandhead_geom::strands::{polyline_length, resample_polyline_into};
 use strandhead_geom::StrandSet;
 use strandhead_spec::hair_words::{HairSpec, Parting};
 
-/// Clearance kept from the head surface by every point after the root (metres).
-pub const HEAD_CLEARANCE: f32 = 0.001;
-/// Clearance kept from the face volume (metres).
-pub const FACE_CLEARANCE: f32 = 0.002;
+/// Clearance kept from the head surface by every point after the root (metres): above the
+/// pipeline's 1 mm collision margin (`geometry.collision_margin_m`) with room for the
+/// smoothing between pushes, so the library groom starts with L_colli = 0 and the optimiser
+/// has no reason to bend it. Roots sit at [`ROOT_STANDOFF`], the same distance.
+pub const HEAD_CLEARANCE: f32 = 0.0015;
+/// Clearance kept from the face volume (metres): above the pipeline's 2 mm face margin.
+pub const FACE_CLEARANCE: f32 = 0.0025;
+/// Centreline growth keeps this far from the face volume, so the final push rarely acts.
+const FACE_GROWTH_CLEARANCE: f32 = 0.004;
+/// Stand-off of the centreline's hair layer before it thickens (metres): above
+/// [`HEAD_CLEARANCE`], so the final push only catches the curls' inner turns.
+const LAYER_BASE: f32 = 0.0019;
 /// Centreline samples per strand used for clumping and curling.
 const FINE: usize = 400;
 
@@ -350,23 +358,21 @@ pub(crate) fn root_density(params: &StyleParams, lay: &Layout, p: Vec3, hairline
     w
 }
 
-/// Pushes every point after the root out of the head (clearance ramping up from the root's
-/// own SDF value over the first millimetres, so the grid's small bias at the root does not
-/// kink short hair) and, when `avoid_face`, out of the face volume, sideways. Pushes are
-/// interleaved with light smoothing so they deform the strand smoothly instead of leaving
-/// spikes where a few points dipped; the last pass only pushes, so the clearance holds.
-///
-/// With `settle_early`, a pass that moves no point ends the work (there is nothing to smooth
-/// away); dense strands, blended from guides that are clear already, mostly stop after the
-/// first pass. Points farther from the head's bounding box than the clearance are clear
-/// without asking the SDF (it is at least that distance there): hanging hair, mostly.
+/// Pushes every point after the root out of the head (clearance ramping from the root's
+/// own SDF value to [`HEAD_CLEARANCE`] over the first millimetres, so a root the grid puts a
+/// little low does not kink short hair) and, when `avoid_face`, out of the face volume,
+/// sideways. Pushes are interleaved with light smoothing of the pushed points'
+/// neighbourhoods (up to [`SMOOTH_REACH`] points either side), so a strand bends smoothly
+/// where a few points dipped instead of keeping spikes, and keeps its curl everywhere else;
+/// the last pass only pushes, so the clearance holds. A pass that moves no point ends the
+/// work. Points farther from the head's bounding box than the clearance are clear without
+/// asking the SDF (it is at least that distance there): hanging hair, mostly.
 pub(crate) fn push_out(
     head: &dyn HeadSurface,
     pts: &mut [Vec3],
     normal: Vec3,
     avoid_face: bool,
     centre_x: f32,
-    settle_early: bool,
     (blo, bhi): (Vec3, Vec3),
 ) {
     let n = pts.len();
@@ -385,7 +391,7 @@ pub(crate) fn push_out(
         let d = (blo - p).max(p - bhi).max(Vec3::ZERO);
         d.x.max(d.y) > FACE_CLEARANCE + slack
     };
-    let v0 = head.head_sdf(pts[0]).0.min(0.0);
+    let v0 = head.head_sdf(pts[0]).0.min(HEAD_CLEARANCE);
     let mut arc = vec![0.0f32; n];
     for j in 1..n {
         arc[j] = arc[j - 1] + pts[j].distance(pts[j - 1]);
@@ -393,7 +399,9 @@ pub(crate) fn push_out(
     // Short hair has its points a fraction of a millimetre apart, where a push of the same
     // size is a kink: give it more push/smooth rounds.
     let passes = if arc[n - 1] < 0.03 { 7 } else { 3 };
+    let mut hit = vec![false; n];
     for pass in 0..passes {
+        hit.fill(false);
         let mut moved = false;
         for j in 1..n {
             let ramp = smoothstep(0.0, 0.004, arc[j]);
@@ -424,20 +432,38 @@ pub(crate) fn push_out(
                     }
                 }
             }
-            moved |= p != pts[j];
+            if p != pts[j] {
+                hit[j] = true;
+                moved = true;
+            }
             pts[j] = p;
         }
-        if settle_early && !moved {
+        if !moved {
             break;
         }
         if pass + 1 < passes && n > 2 {
             let prev = pts.to_vec();
+            let mut last_hit: Option<usize> = None;
+            let mut next_hit = (0..n).find(|&k| hit[k]);
             for j in 1..n - 1 {
-                pts[j] = prev[j] * 0.5 + (prev[j - 1] + prev[j + 1]) * 0.25;
+                if hit[j] {
+                    last_hit = Some(j);
+                }
+                if next_hit.is_some_and(|k| k < j) {
+                    next_hit = (j..n).find(|&k| hit[k]);
+                }
+                let near =
+                    last_hit.is_some_and(|k| j - k <= SMOOTH_REACH) || next_hit.is_some_and(|k| k - j <= SMOOTH_REACH);
+                if near {
+                    pts[j] = prev[j] * 0.5 + (prev[j - 1] + prev[j + 1]) * 0.25;
+                }
             }
         }
     }
 }
+
+/// How many points either side of a pushed point [`push_out`] smooths.
+const SMOOTH_REACH: usize = 3;
 
 /// Moves `p` out of the face volume to `clearance`, sideways rather than forward (the
 /// nearest way out of the volume's front is toward the face, which is no way out).
@@ -519,7 +545,7 @@ impl<'a> Grower<'a> {
 
     /// Stand-off from the head after travelling `s` metres.
     fn layer(&self, s: f32) -> f32 {
-        clearance_at(s, 0.0012) + (self.p.layer_rate * s).min(self.p.max_layer)
+        ROOT_STANDOFF + clearance_at(s, LAYER_BASE - ROOT_STANDOFF) + (self.p.layer_rate * s).min(self.p.max_layer)
     }
 
     /// True when this root grows a fringe over the forehead.
@@ -641,7 +667,8 @@ impl<'a> Grower<'a> {
         let mut tail: Option<(Vec3, f32, f32)> = None; // (arrival point, arc at arrival, tail length)
         let mut in_tail = false;
         let mut max_len = max_len;
-        let v_root = self.head.head_sdf(root.position).0.min(0.0);
+        // A root the lift left below its stand-off starts its layer that much lower.
+        let v_root = (self.head.head_sdf(root.position).0 - ROOT_STANDOFF).min(0.0);
         while s < max_len {
             let layer = self.layer(s) + v_root * (1.0 - smoothstep(0.0, 0.004, s));
             let mut t = match tail {
@@ -707,7 +734,7 @@ impl<'a> Grower<'a> {
                 next += g.normalize_or(n0) * (layer - v);
             }
             if !fringe && !self.p.fringe {
-                next = self.out_of_face(next, FACE_CLEARANCE * 2.0);
+                next = self.out_of_face(next, FACE_GROWTH_CLEARANCE);
             }
             let step = next.distance(p);
             d = (next - p).normalize_or(d);
@@ -792,14 +819,14 @@ impl<'a> Grower<'a> {
                 pts[j] = prev[j] * 0.5 + (prev[j - 1] + prev[j + 1]) * 0.25;
             }
         }
-        push_out(self.head, pts, root.normal, false, self.lay.c.x, false, self.bounds);
+        push_out(self.head, pts, root.normal, false, self.lay.c.x, self.bounds);
     }
 
     /// Final pass: out of the head by [`HEAD_CLEARANCE`], out of the face volume (except
     /// for a fringe); the root stays where it is.
     fn clean(&self, pts: &mut [Vec3], root: &Root) {
         let fringe = self.is_fringe(root) || self.p.fringe;
-        push_out(self.head, pts, root.normal, !fringe, self.lay.c.x, false, self.bounds);
+        push_out(self.head, pts, root.normal, !fringe, self.lay.c.x, self.bounds);
         pts[0] = root.position;
     }
 }

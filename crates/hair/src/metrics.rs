@@ -4,11 +4,12 @@
 //! |---|---|
 //! | points inside the head | none with head SDF < −0.5 mm ([`INSIDE_HEAD_M`]) |
 //! | points in the face volume | < 1 % of points, unless a fringe was asked for |
-//! | roots on the scalp | every root within 1 mm of the scalp surface |
+//! | roots on the scalp | every root within 1 mm of its place [`ROOT_STANDOFF`] out from the scalp |
 //! | mean strand length | inside the length class's range ([`LengthClass::range_m`]) |
 //! | C_mean | within ±30 % of the class's C_target (not for bald) |
 //! | CS_ori | ≥ 0.9, neighbours = 1-ring of the Delaunay triangulation of the roots in scalp UV |
 
+use crate::roots::ROOT_STANDOFF;
 use crate::surface::HeadSurface;
 use glam::{Vec2, Vec3};
 use serde::Serialize;
@@ -18,7 +19,8 @@ use strandhead_spec::hair_words::{HairSpec, LengthClass};
 
 /// A point counts as inside the head below this signed distance (metres, negative).
 pub const INSIDE_HEAD_M: f32 = -0.0005;
-/// Largest allowed distance from a root to the scalp (metres).
+/// Largest allowed difference between a root's distance from the scalp surface and
+/// [`ROOT_STANDOFF`], the height roots are placed at (metres).
 pub const ROOT_TOLERANCE_M: f32 = 0.001;
 /// Largest allowed fraction of points inside the face volume without a fringe.
 pub const MAX_FACE_FRACTION: f32 = 0.01;
@@ -76,10 +78,13 @@ pub struct HairMetrics {
     pub points_inside_head: usize,
     /// Most negative head SDF over all points (metres).
     pub min_head_sdf_m: f32,
+    /// Smallest head SDF over the points after each root (metres): what a collision loss
+    /// with a margin sees ([`clearance`]); above 1 mm means the pipeline's L_colli is 0.
+    pub min_clearance_m: f32,
     /// Fraction of points inside the face volume.
     pub face_fraction: f32,
     pub fringe: bool,
-    /// Roots farther than 1 mm from the scalp.
+    /// Roots more than 1 mm off their place [`ROOT_STANDOFF`] out from the scalp.
     pub roots_off_scalp: usize,
     pub max_root_distance_m: f32,
     pub mean_length_m: f32,
@@ -143,6 +148,24 @@ pub fn standoff(head: &dyn HeadSurface, strands: &StrandSet) -> Vec<f32> {
         .collect()
 }
 
+/// How close each strand comes to the head: the smallest head SDF value over its points
+/// after the root (metres). This is what a collision loss with a margin sees (the
+/// pipeline's L_colli = Σ relu(margin − sdf) leaves the pinned roots out): a groom whose
+/// clearances all exceed the margin starts with L_colli = 0.
+pub fn clearance(head: &dyn HeadSurface, strands: &StrandSet) -> Vec<f32> {
+    (0..strands.num_strands())
+        .map(|i| strands.strand(i).iter().skip(1).map(|p| head.head_sdf(*p).0).fold(f32::INFINITY, f32::min))
+        .collect()
+}
+
+/// Like [`clearance`] for the face volume: the smallest face SDF over each strand's points
+/// after the root (metres).
+pub fn face_clearance(head: &dyn HeadSurface, strands: &StrandSet) -> Vec<f32> {
+    (0..strands.num_strands())
+        .map(|i| strands.strand(i).iter().skip(1).map(|p| head.face_sdf(*p).0).fold(f32::INFINITY, f32::min))
+        .collect()
+}
+
 /// Stray tufts: strands that stand out from the head (see [`standoff`]) more than `margin`
 /// metres beyond the median of their neighbours (`pairs`, e.g. [`delaunay_pairs`] of the
 /// roots). A tuft is hair that leaves the surface its neighbours make, which is what the eye
@@ -192,7 +215,7 @@ pub fn measure(head: &dyn HeadSurface, strands: &StrandSet, root_uv: &[Vec2], sp
         if let Some(r) = strands.root(i) {
             let d = head.scalp_distance(r);
             max_root = max_root.max(d);
-            if d > ROOT_TOLERANCE_M {
+            if (d - ROOT_STANDOFF).abs() > ROOT_TOLERANCE_M {
                 off += 1;
             }
         }
@@ -217,6 +240,11 @@ pub fn measure(head: &dyn HeadSurface, strands: &StrandSet, root_uv: &[Vec2], sp
         points,
         points_inside_head: inside,
         min_head_sdf_m: if points == 0 { 0.0 } else { min_sdf },
+        min_clearance_m: if points == 0 {
+            0.0
+        } else {
+            clearance(head, strands).into_iter().filter(|c| c.is_finite()).fold(f32::INFINITY, f32::min)
+        },
         face_fraction,
         fringe: spec.fringe,
         roots_off_scalp: off,

@@ -19,6 +19,7 @@ use std::collections::HashMap;
 /// One hair root on the scalp.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Root {
+    /// Where the strand starts: [`ROOT_STANDOFF`] out from the scalp surface.
     pub position: Vec3,
     /// Unit outward scalp normal.
     pub normal: Vec3,
@@ -137,7 +138,30 @@ pub fn sample_roots(
         }
         radius *= 0.85;
     }
+    accepted.par_iter_mut().for_each(|r| lift_root(head, r));
     accepted
+}
+
+/// How far a root sits out from the skin (metres, head SDF): above the pipeline's 1 mm
+/// collision margin, so that a strand leaving it has every point after the root clear of
+/// the margin from the start. With the root on the skin, the first points of a short strand
+/// (a 2 cm buzz cut has 0.2 mm between points) cannot be clear of the margin without a kink,
+/// and the optimiser would make that kink.
+pub const ROOT_STANDOFF: f32 = 0.0015;
+
+/// Moves a root from the scalp surface out to [`ROOT_STANDOFF`] of the head SDF: along the
+/// scalp normal, then a few Newton steps along the SDF gradient (the grid's value, which is
+/// what every later test and loss reads, differs from the mesh by a fraction of a millimetre).
+fn lift_root(head: &dyn HeadSurface, r: &mut Root) {
+    let mut p = r.position + r.normal * ROOT_STANDOFF;
+    for _ in 0..4 {
+        let (v, g) = head.head_sdf(p);
+        if (v - ROOT_STANDOFF).abs() < 2e-5 {
+            break;
+        }
+        p += g.normalize_or(r.normal) * (ROOT_STANDOFF - v);
+    }
+    r.position = p;
 }
 
 /// One chunk of candidate tries: every try's density weight, and the accepted candidates

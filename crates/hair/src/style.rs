@@ -157,6 +157,9 @@ impl StyleParams {
                 p.max_layer = 0.0;
                 p.clump_strength = 0.0;
                 p.noise = 0.02;
+                // The short strand's wave lies in the scalp's tangent plane: a round helix
+                // dips toward the skin by its radius, and pushing those turns back out flattens them.
+                p.curl_roundness = 0.2;
             }
             Style::Crew => {
                 p.side_length = 0.45;

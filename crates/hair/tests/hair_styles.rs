@@ -22,6 +22,12 @@ fn grow(spec: &HairSpec, guides: usize, seed: u64) -> (strandhead_hair::Guides, 
     (g, m)
 }
 
+/// Smallest head SDF any point after a root may have: the pipeline's collision margin
+/// (1 mm) plus room for the SDF grid's interpolation.
+const MIN_CLEARANCE: f32 = 0.0013;
+/// Smallest face-volume SDF without a fringe: the pipeline's face margin (2 mm) plus room.
+const MIN_FACE_CLEARANCE: f32 = 0.0023;
+
 #[test]
 fn every_style_passes_every_check() {
     let mut failures = Vec::new();
@@ -37,6 +43,30 @@ fn every_style_passes_every_check() {
         }
         if !m.checks.all() {
             failures.push(format!("{}: {:?} {m:?}", style.name(), m.checks.failed()));
+        }
+        if style != Style::Bald {
+            // Clear of the pipeline's collision margins from the start (L_colli, L_face = 0,
+            // which leave the pinned roots out), so the optimiser has nothing to push.
+            let head_min = metrics::clearance(head(), &g.strands).into_iter().fold(f32::INFINITY, f32::min);
+            if head_min < MIN_CLEARANCE {
+                failures.push(format!("{}: a point {:.2} mm from the head", style.name(), head_min * 1e3));
+            }
+            let face_min = metrics::face_clearance(head(), &g.strands).into_iter().fold(f32::INFINITY, f32::min);
+            if !spec.fringe && face_min < MIN_FACE_CLEARANCE {
+                failures.push(format!("{}: a point {:.2} mm from the face volume", style.name(), face_min * 1e3));
+            }
+            // And not bent by the clearance: C_mean within ±10 % of the class target. The bun's
+            // winding bends more than the normal class allows (see docs/HAIR.md).
+            let dev = (m.c_mean - spec.c_target).abs() / spec.c_target;
+            if style != Style::Bun && dev > 0.1 {
+                failures.push(format!(
+                    "{}: C_mean {:.4} is {:.0} % off {}",
+                    style.name(),
+                    m.c_mean,
+                    dev * 100.0,
+                    spec.c_target
+                ));
+            }
         }
         // No stray tufts where hair lies over the head: no guide stands out from the head
         // more than 8 mm beyond the median of its neighbours. (The afro's outline is the
