@@ -306,24 +306,56 @@ fn backward_strand<T: Real>(
         let (oy, oz) = own.split_at_mut(p);
         point_backward(f, w, [s0x, s0y, s0z, scx, scy, scz, ssx, ssy, ssz], gdx, gdy, gdz, ox, oy, oz, gwt);
     }
-    // d_j = p_{j+1} − p_j for j < P−1; the last point reuses d_{P−2}.
-    let (gd, rest) = sc.work.split_at(3 * p);
-    let (own, gwt) = rest.split_at(3 * p);
-    let d = |j: usize| V3::new(gd[j], gd[p + j], gd[2 * p + j]);
-    for (j, out) in gp.iter_mut().enumerate() {
-        *out = V3::new(own[j], own[p + j], own[2 * p + j]);
+    // d_j = p_{j+1} − p_j for j < P−1; the last point reuses d_{P−2}: dL/dd moves into the
+    // point rows, which then go out point-major.
+    let (gd, rest) = sc.work.split_at_mut(3 * p);
+    let (own, gwt) = rest.split_at_mut(3 * p);
+    let (ox, own) = own.split_at_mut(p);
+    let (oy, oz) = own.split_at_mut(p);
+    segment_scatter(ox, &gd[..p]);
+    segment_scatter(oy, &gd[p..2 * p]);
+    segment_scatter(oz, &gd[2 * p..]);
+    for (((out, &x), &y), &z) in gp[..p].iter_mut().zip(&*ox).zip(&*oy).zip(&*oz) {
+        *out = V3::new(x, y, z);
     }
-    for j in 0..p - 1 {
-        gp[j + 1] += d(j);
-        gp[j] -= d(j);
-    }
-    gp[p - 1] += d(p - 1);
-    gp[p - 2] -= d(p - 1);
     if k >= 3 {
         gp[0] += g[p * k];
         gp[p - 1] += g[p * k + 1];
     }
-    gwt.iter().fold(T::ZERO, |a, &b| a + b)
+    sum_lanes(gwt)
+}
+
+/// Adds dL/dd (`gd`, one coordinate row) into the point row `own`: `d_j = p_{j+1} − p_j`
+/// gives `+gd_j` to point j+1 and `−gd_j` to point j; the last point's `d` is `d_{P−2}`,
+/// so its `gd` goes to points P−1 (+) and P−2 (−). The same sums, in the same order, as
+/// adding segment by segment from the root, as a loop without a carried dependence.
+#[inline(always)]
+fn segment_scatter<T: Real>(own: &mut [T], gd: &[T]) {
+    let p = own.len();
+    let gd = &gd[..p];
+    own[0] -= gd[0];
+    for ((o, &prev), &cur) in own[1..p - 1].iter_mut().zip(&gd[..p - 2]).zip(&gd[1..p - 1]) {
+        *o = *o + prev - cur;
+    }
+    own[p - 2] -= gd[p - 1];
+    own[p - 1] = own[p - 1] + gd[p - 2] + gd[p - 1];
+}
+
+/// Sum of `v` in eight interleaved partial sums (a fixed order: deterministic, and not a
+/// serial chain of dependent additions).
+#[inline(always)]
+fn sum_lanes<T: Real>(v: &[T]) -> T {
+    let mut acc = [T::ZERO; 8];
+    let mut chunks = v.chunks_exact(8);
+    for c in &mut chunks {
+        for (a, &x) in acc.iter_mut().zip(c) {
+            *a += x;
+        }
+    }
+    for (a, &x) in acc.iter_mut().zip(chunks.remainder()) {
+        *a += x;
+    }
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]))
 }
 
 // The loops below are separate functions so that every output slice is its own `&mut`
