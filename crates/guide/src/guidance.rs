@@ -102,4 +102,14 @@ pub trait Guidance {
     fn preferred_size(&self) -> usize;
     /// A short name for logs and reports.
     fn name(&self) -> String;
+    /// MSDS: a multi-step denoising of the noised render `req.image` to a target image of the
+    /// same size (`None`: this guidance cannot make targets, the default).
+    fn multi_step_target(
+        &mut self,
+        req: &crate::msds::TargetRequest<'_>,
+        opts: &crate::msds::MsdsOptions,
+    ) -> Result<Option<ImageBatch>, GuideError> {
+        let _ = (req, opts);
+        Ok(None)
+    }
 }

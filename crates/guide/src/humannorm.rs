@@ -19,6 +19,7 @@ use crate::weights::{build_error, WeightFile};
 use crate::GuideError;
 use candle_core::{DType, Device, Tensor, Var};
 use candle_transformers::models::stable_diffusion::unet_2d::UNet2DConditionModel;
+use candle_transformers::models::stable_diffusion::vae::AutoEncoderKL;
 use rand::{Rng, SeedableRng};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -74,6 +75,8 @@ pub struct SdModel {
     pub unet_spec: UNetSpec,
     unet: UNet2DConditionModel,
     vae: VaeEncoder,
+    /// The whole autoencoder, for MSDS's decoding (loaded for the texture model only).
+    decoder: Option<AutoEncoderKL>,
     text: ClipText,
     tokenizer: ClipTokenizer,
     pub schedule: NoiseSchedule,
@@ -83,8 +86,13 @@ pub struct SdModel {
 }
 
 impl SdModel {
-    /// Loads the diffusers folder `folder`.
+    /// Loads the diffusers folder `folder` (the VAE's encoder half only).
     pub fn load(folder: &Path, device: &Device, dtype: DType) -> Result<Self, GuideError> {
+        Self::load_with(folder, device, dtype, false)
+    }
+
+    /// Loads `folder`; `decoder` also loads (and checks) the VAE's decoder, which MSDS needs.
+    pub fn load_with(folder: &Path, device: &Device, dtype: DType, decoder: bool) -> Result<Self, GuideError> {
         if !folder.is_dir() {
             return Err(GuideError::Missing { path: folder.to_path_buf(), what: "a diffusers model folder".into() });
         }
@@ -130,6 +138,15 @@ impl SdModel {
         )?;
         let w = WeightFile::find(&folder.join("vae"))?;
         let vae = build(&w, VaeEncoder::new(WeightFile::open(&w, device)?.var_builder(dtype, device), &vae_spec))?;
+        let decoder = if decoder {
+            let vb = WeightFile::open(&w, device)?.var_builder(dtype, device);
+            Some(build(
+                &w,
+                AutoEncoderKL::new(vb, vae_spec.in_channels, vae_spec.in_channels, vae_spec.config.clone()),
+            )?)
+        } else {
+            None
+        };
         let w = WeightFile::find(&folder.join("text_encoder"))?;
         let text = build(&w, ClipText::new(WeightFile::open(&w, device)?.var_builder(dtype, device), &clip_spec))?;
         Ok(Self {
@@ -137,6 +154,7 @@ impl SdModel {
             unet_spec,
             unet,
             vae,
+            decoder,
             text,
             tokenizer,
             schedule,
@@ -176,6 +194,17 @@ impl SdModel {
         let x = resize_bchw(pixels, s, s)?;
         let x = ((x * 2.0)? - 1.0)?;
         self.vae.latents(&x, eps)
+    }
+
+    /// Scaled latents → pixels (B, 3, S, S) in [0, 1] through the VAE decoder (loaded with
+    /// [`SdModel::load_with`]).
+    pub fn decode(&self, z: &Tensor) -> Result<Tensor, GuideError> {
+        let d = self
+            .decoder
+            .as_ref()
+            .ok_or_else(|| GuideError::Input(format!("{}: the VAE decoder was not loaded", self.folder.display())))?;
+        let x = d.decode(&(z / self.vae.spec().scaling_factor)?)?;
+        Ok(((x + 1.0)? * 0.5)?.clamp(0.0, 1.0)?)
     }
 
     /// The latent shape for a batch of `b`.
@@ -353,7 +382,7 @@ impl HumanNormGuidance {
             (None, None)
         };
         let colour = if texture {
-            let m = SdModel::load(&dir.join(NORMAL_ALIGNED), dev, dt)?;
+            let m = SdModel::load_with(&dir.join(NORMAL_ALIGNED), dev, dt, true)?;
             let cdir = dir.join(CONTROLNET_NORMAL);
             let cfg = JsonFile::read(&cdir.join("config.json"), "the ControlNet config")?;
             let spec = controlnet_spec(&cfg)?;
@@ -413,6 +442,49 @@ impl Guidance for HumanNormGuidance {
         let draw = SdsDraw::sample(model, req.images.batch, &self.opts.timesteps, req.step, req.steps, &mut rng)?;
         let (loss, grad) = sds_images(model, req.images, &uncond, &cond, scale, &draw, control)?;
         Ok(GuidanceOutput { loss, grad, timestep: draw.t })
+    }
+
+    /// MSDS target: the render's latent noised to t ∈ [t_min, t_max], `ddim_steps` DDIM steps
+    /// of the normal-aligned UNet with the ControlNet (CFG at the texture scale) back to t = 0,
+    /// decoded and resized to the render's size.
+    fn multi_step_target(
+        &mut self,
+        req: &crate::msds::TargetRequest<'_>,
+        opts: &crate::msds::MsdsOptions,
+    ) -> Result<Option<ImageBatch>, GuideError> {
+        opts.validate()?;
+        let mut rng = self.rng(req.step ^ 0x5eed_0000, PassKind::Colour);
+        let text = Self::full_prompt(req.prompt, PassKind::Colour, req.view);
+        let neg = self.opts.negative_prompt.clone();
+        let (scale, cscale) = (self.opts.texture_guidance_scale, self.opts.controlnet_scale);
+        let Some((model, net)) = self.colour.as_mut() else {
+            return Ok(None);
+        };
+        let uncond = model.embed(&neg)?;
+        let cond = model.embed(&text)?;
+        let b = req.image.batch;
+        if req.control.batch != b {
+            return Err(GuideError::Input(format!("control batch {} differs from image batch {b}", req.control.batch)));
+        }
+        let (_, _, lh, lw) = model.latent_shape(b);
+        let ds = net.spec().downscale();
+        let control =
+            resize_bchw(&crate::msds::image_tensor(req.control, &model.device, model.dtype)?, lh * ds, lw * ds)?;
+        let pixels = crate::msds::image_tensor(req.image, &model.device, model.dtype)?;
+        let shape = model.latent_shape(b);
+        let n = shape.0 * shape.1 * shape.2 * shape.3;
+        let mk = |v: Vec<f32>| Tensor::from_vec(v, shape, &model.device)?.to_dtype(model.dtype);
+        let posterior = mk(seeded_normal(&mut rng, n))?;
+        let z = model.encode(&pixels, Some(&posterior))?.detach();
+        let t0 = rng.gen_range(opts.t_min..=opts.t_max).min(model.schedule.len() - 1);
+        let noise = mk(seeded_normal(&mut rng, n))?;
+        let x_t = model.schedule.add_noise(&z, &noise, t0)?;
+        let model = &*model;
+        let x0 = crate::msds::ddim_to_x0(&model.schedule, &x_t, t0, opts.ddim_steps, scale, |x, t| {
+            model.predict(x, t, &uncond, &cond, Some((&*net, &control, cscale)))
+        })?;
+        let img = resize_bchw(&model.decode(&x0)?, req.image.height, req.image.width)?;
+        Ok(Some(crate::msds::tensor_image(&img)?))
     }
 
     fn preferred_size(&self) -> usize {

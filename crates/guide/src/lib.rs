@@ -12,8 +12,13 @@
 
 pub mod adapter;
 pub mod guidance;
+pub mod msds;
 pub mod resize;
 pub mod sds;
+pub mod texture;
+pub mod texture_stage;
+pub mod vgg;
+pub mod weights;
 
 #[cfg(feature = "diffusion")]
 pub mod clip;
@@ -29,12 +34,13 @@ pub mod tiny;
 pub mod tokenizer;
 #[cfg(feature = "diffusion")]
 pub mod vae;
-#[cfg(feature = "diffusion")]
-pub mod weights;
 
 pub use adapter::{HairGeometrySds, HairSdsOptions};
 pub use guidance::{Guidance, GuidanceOutput, GuidanceRequest, ImageBatch, PassKind};
+pub use msds::{MsdsLoss, MsdsOptions, TargetRequest};
 pub use sds::{NoiseSchedule, Prediction, TimestepRange};
+pub use texture::{FieldInputs, TextureField, TextureFieldConfig};
+pub use texture_stage::{HairTextureStage, TextureStageOptions, TextureStepReport};
 
 use std::path::PathBuf;
 

@@ -18,6 +18,7 @@ use crate::GuideError;
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use candle_transformers::models::stable_diffusion::unet_2d::UNet2DConditionModel;
+use candle_transformers::models::stable_diffusion::vae::AutoEncoderKL;
 use rand::SeedableRng;
 use serde_json::json;
 use std::collections::HashMap;
@@ -196,7 +197,8 @@ fn save_varmap(vm: &VarMap, path: &Path, seed: u64, fp16: bool, zero: &dyn Fn(&s
             .replace("attentions.0.key.", "attentions.0.to_k.")
             .replace("attentions.0.value.", "attentions.0.to_v.")
             .replace("attentions.0.proj_attn.", "attentions.0.to_out.0.");
-        let renamed = if name.starts_with("encoder.mid_block") { renamed } else { name.clone() };
+        let vae_mid = name.starts_with("encoder.mid_block") || name.starts_with("decoder.mid_block");
+        let renamed = if vae_mid { renamed } else { name.clone() };
         out.insert(renamed, t);
     }
     if let Some(p) = path.parent() {
@@ -251,6 +253,8 @@ pub fn write_tiny_sd(folder: &Path, opts: &TinyOptions) -> Result<(), GuideError
     let spec = config::vae_spec(&JsonFile::read(&p, "")?)?;
     let vm = VarMap::new();
     VaeEncoder::new(VarBuilder::from_varmap(&vm, DType::F32, &cpu), &spec)?;
+    // The decoder half too (real folders have it; MSDS decodes).
+    AutoEncoderKL::new(VarBuilder::from_varmap(&vm, DType::F32, &cpu), 3, 3, spec.config.clone())?;
     save_varmap(
         &vm,
         &folder.join("vae").join(weight_name(opts.fp16, "diffusion_pytorch_model")),

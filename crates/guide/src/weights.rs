@@ -66,6 +66,11 @@ impl WeightFile {
         v
     }
 
+    /// The shape of tensor `name` (empty when it is missing).
+    pub fn dims(&self, name: &str) -> Vec<usize> {
+        self.tensors.get(name).map(|t| t.dims().to_vec()).unwrap_or_default()
+    }
+
     /// A `VarBuilder` over these tensors in `dtype` on `device`.
     pub fn var_builder(self, dtype: DType, device: &Device) -> VarBuilder<'static> {
         let backend: Box<dyn SimpleBackend> = Box::new(Checked { path: self.path, tensors: self.tensors });
