@@ -11,6 +11,7 @@
 //! than diffusers folders (config.json, safetensors, tokenizer files).
 
 pub mod adapter;
+pub mod device;
 pub mod guidance;
 pub mod msds;
 pub mod resize;
@@ -36,10 +37,12 @@ pub mod tokenizer;
 pub mod vae;
 
 pub use adapter::{HairGeometrySds, HairSdsOptions};
+pub use candle_core::Device;
+pub use device::device_from_name;
 pub use guidance::{Guidance, GuidanceOutput, GuidanceRequest, ImageBatch, PassKind};
 pub use msds::{MsdsLoss, MsdsOptions, TargetRequest};
 pub use sds::{NoiseSchedule, Prediction, TimestepRange};
-pub use texture::{FieldInputs, TextureField, TextureFieldConfig};
+pub use texture::{fit_root_tip, strand_root_tip, FieldInputs, RootTip, TextureField, TextureFieldConfig};
 pub use texture_stage::{HairTextureStage, TextureStageOptions, TextureStepReport};
 
 use std::path::PathBuf;

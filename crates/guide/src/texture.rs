@@ -357,6 +357,69 @@ impl TextureField {
     }
 }
 
+/// A root and a tip colour per strand (linear RGB); the colour in between is the linear ramp.
+pub type RootTip = ([f32; 3], [f32; 3]);
+
+/// The field's colours along each strand summarised as a root and a tip colour: the
+/// least-squares line c(h) = a + b·h through `samples` evenly spaced points (h ∈ [−1, 1]),
+/// root = a − b, tip = a + b (exact when the field is linear along the strand).
+pub fn strand_root_tip(
+    field: &TextureField,
+    strands: &StrandSet,
+    root_uv: &[Vec2],
+    samples: usize,
+) -> Result<Vec<RootTip>, GuideError> {
+    let samples = samples.max(2);
+    let dev = field.table.device().clone();
+    let x = FieldInputs::new(&field.cfg, &strands.resample(samples), root_uv, field.table.dtype(), &dev)?;
+    let c = field.colours(&x)?;
+    let hs: Vec<f32> = (0..samples).map(|j| along_strand(j, samples)).collect();
+    let h2: f32 = hs.iter().map(|h| h * h).sum();
+    Ok(c.chunks_exact(samples)
+        .map(|cs| {
+            let mut root = [0.0f32; 3];
+            let mut tip = [0.0f32; 3];
+            for ch in 0..3 {
+                let a = cs.iter().map(|v| v[ch]).sum::<f32>() / samples as f32;
+                let b = cs.iter().zip(&hs).map(|(v, h)| v[ch] * h).sum::<f32>() / h2;
+                root[ch] = a - b;
+                tip[ch] = a + b;
+            }
+            (root, tip)
+        })
+        .collect())
+}
+
+/// Fits a new field to per-strand root → tip colour ramps (the prior mode's melanin colours),
+/// sampled at `samples` points per strand, with `steps` full-batch Adam steps.
+pub fn fit_root_tip(
+    cfg: &TextureFieldConfig,
+    strands: &StrandSet,
+    root_uv: &[Vec2],
+    colours: &[RootTip],
+    samples: usize,
+    steps: usize,
+    device: &Device,
+) -> Result<(TextureField, FitReport), GuideError> {
+    if colours.len() != strands.num_strands() {
+        return Err(GuideError::Input(format!("{} colours for {} strands", colours.len(), strands.num_strands())));
+    }
+    let samples = samples.max(2);
+    let x = FieldInputs::new(cfg, &strands.resample(samples), root_uv, DType::F32, device)?;
+    let target: Vec<[f32; 3]> = colours
+        .iter()
+        .flat_map(|(r, t)| {
+            (0..samples).map(move |j| {
+                let w = 0.5 * (along_strand(j, samples) + 1.0);
+                [0, 1, 2].map(|c| r[c] + (t[c] - r[c]) * w)
+            })
+        })
+        .collect();
+    let mut field = TextureField::new(cfg, DType::F32, device)?;
+    let report = field.fit(&x, &target, steps, 1e-2)?;
+    Ok((field, report))
+}
+
 /// The result of [`TextureField::fit`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FitReport {
@@ -475,6 +538,31 @@ mod tests {
             assert!(err < 1e-8 + 1e-5 * fd.abs(), "parameter {vi}/{flat}: analytic {analytic}, fd {fd}");
         }
         assert!(worst < 1e-3);
+    }
+
+    #[test]
+    fn fitted_root_tip_colours_match_per_strand_ramps() {
+        // Per-strand colours that vary smoothly over the scalp (as the melanin model's mean
+        // does) with a root-to-tip ramp; the fit's root and tip must match within 0.02.
+        let cfg = TextureFieldConfig { log2_table: 12, levels: 6, max_resolution: 128, ..Default::default() };
+        let (s, uv) = groom(60, 20);
+        let colours: Vec<RootTip> = uv
+            .iter()
+            .map(|u| {
+                let base = [0.05 + 0.3 * u.x, 0.03 + 0.2 * u.y, 0.02 + 0.05 * u.x];
+                (base, base.map(|c| c * 1.4 + 0.01))
+            })
+            .collect();
+        let (field, report) = fit_root_tip(&cfg, &s, &uv, &colours, 8, 300, &Device::Cpu).unwrap();
+        assert!(report.rms < 0.01, "{report:?}");
+        let got = strand_root_tip(&field, &s, &uv, 8).unwrap();
+        let worst = got
+            .iter()
+            .zip(&colours)
+            .flat_map(|(g, w)| (0..3).flat_map(move |c| [(g.0[c] - w.0[c]).abs(), (g.1[c] - w.1[c]).abs()]))
+            .fold(0.0f32, f32::max);
+        assert!(worst < 0.02, "worst root/tip error {worst}");
+        assert!(fit_root_tip(&cfg, &s, &uv, &colours[1..], 8, 1, &Device::Cpu).is_err());
     }
 
     #[test]

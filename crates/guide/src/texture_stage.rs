@@ -427,22 +427,27 @@ impl HairTextureStage {
     }
 
     /// Runs `coarse_steps` of ControlNet SDS, then `fine_steps` of MSDS under `loss`;
-    /// `on_step` sees each report (step index over both phases).
+    /// `on_step` sees each report (step index over both phases) and returns false to stop
+    /// early. Returns the number of steps done.
     pub fn run(
         &mut self,
         loss: &crate::msds::MsdsLoss,
-        mut on_step: impl FnMut(usize, &TextureStepReport),
-    ) -> Result<(), GuideError> {
+        mut on_step: impl FnMut(usize, &TextureStepReport) -> bool,
+    ) -> Result<usize, GuideError> {
         let (coarse, fine) = (self.opts.coarse_steps, self.opts.fine_steps);
         for s in 0..coarse {
             let r = self.sds_step(s, coarse)?;
-            on_step(s, &r);
+            if !on_step(s, &r) {
+                return Ok(s + 1);
+            }
         }
         for s in 0..fine {
             let r = self.msds_step(s, loss)?;
-            on_step(coarse + s, &r);
+            if !on_step(coarse + s, &r) {
+                return Ok(coarse + s + 1);
+            }
         }
-        Ok(())
+        Ok(coarse + fine)
     }
 
     /// How many MSDS targets were made so far.
