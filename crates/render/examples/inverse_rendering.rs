@@ -36,9 +36,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         cfg.views.truncate(n.max(1));
     }
     eprintln!("{cfg:?}");
+    cfg.size = env("INV_SIZE").unwrap_or(cfg.size);
+    cfg.smooth = env("INV_SMOOTH").unwrap_or(cfg.smooth);
+    if let Some(b) = env::<usize>("INV_BLUR") {
+        cfg.blur = (b, cfg.blur.1.min(b));
+    }
+    cfg.radius = env("INV_RADIUS").unwrap_or(cfg.radius);
+    let diag: Option<usize> = env("INV_DIAG");
     let s = Setup::new(cfg);
+    if let Some(blur_r) = diag {
+        for kind in [Kind::Prism, Kind::QuadStrip] {
+            inverse::diagnose(&s, kind, 1, blur_r);
+        }
+        return Ok(());
+    }
     let mut curves: Vec<(Kind, Vec<Vec<Record>>)> = Vec::new();
-    for kind in [Kind::Prism, Kind::QuadStrip] {
+    let kinds: Vec<Kind> = match std::env::var("INV_KINDS").as_deref() {
+        Ok("prism") => vec![Kind::Prism],
+        Ok("quad_strip") => vec![Kind::QuadStrip],
+        _ => vec![Kind::Prism, Kind::QuadStrip],
+    };
+    for kind in kinds {
         let mut runs = Vec::new();
         for seed in 1..=seeds {
             let t = std::time::Instant::now();

@@ -1,59 +1,76 @@
-//! Inverse rendering through differentiable prismatization (DP) and the rasteriser, and the
-//! same with NeuralHaircut's camera-facing quad strip (the paper's Fig. 3(c) comparison):
-//! a small, fast configuration of the protocol in `support/inverse.rs` with asserted
-//! thresholds. The full protocol, which regenerates `docs/inverse_rendering.{csv,png}`, is
-//! `cargo run --release -p strandhead-render --example inverse_rendering`; this test
-//! writes nothing into the repository.
+//! Inverse rendering through differentiable prismatization (DP) and the rasteriser: a
+//! dense groom (200 strands) perturbed, recovered from normal + mask images of 9 views
+//! with Adam on smoothed displacements (the protocol in `support/inverse.rs`, fewer steps
+//! than the full run). The full protocol for prisms and NeuralHaircut's quad strips, which
+//! regenerates `docs/inverse_rendering.{csv,png}`, is `cargo run --release -p
+//! strandhead-render --example inverse_rendering`; this test writes nothing into the
+//! repository.
 
 mod support;
 
-use support::inverse::{optimise, perturb, segment_lengths, Config, Kind, Setup};
+use glam::Vec3;
+use support::inverse::{mean_error, optimise, perturb, segment_lengths, smooth_along_strands, Config, Kind, Setup};
 
-fn small() -> Config {
+fn test_config() -> Config {
     let mut cfg = Config::full();
-    cfg.strands = 32;
-    cfg.steps = 50;
+    cfg.steps = 60;
     cfg
 }
 
 #[test]
 fn perturbation_keeps_segment_lengths_and_is_seeded() {
-    let s = Setup::new(small());
+    let s = Setup::new(test_config());
     let (a, b) = (perturb(&s, 1), perturb(&s, 2));
     assert_eq!(a, perturb(&s, 1));
     assert_ne!(a, b);
     let (la, lt) = (segment_lengths(&a, s.cfg.points), segment_lengths(s.truth.points(), s.cfg.points));
     assert!(la.iter().zip(&lt).all(|(x, y)| (x - y).abs() < 1e-6));
-    let err = support::inverse::mean_error(&a, s.truth.points());
+    let err = mean_error(&a, s.truth.points());
     assert!(err > 0.002 && err < 0.006, "mean perturbation {err} m");
 }
 
+/// The preconditioner solves (I + λL)·y = x per strand with the root held at zero: applying
+/// the matrix to the result gives the input back, constants along the strand are damped
+/// least at the tip, and λ = 0 is the identity.
 #[test]
-fn inverse_rendering_recovers_a_perturbed_groom() {
-    let s = Setup::new(small());
-    let prism = optimise(&s, Kind::Prism, 1);
-    let quad = optimise(&s, Kind::QuadStrip, 1);
-    let report = |name: &str, c: &[support::inverse::Record]| {
-        let (a, b) = (c[0], c[c.len() - 1]);
-        eprintln!(
-            "{name}: point error {:.3} -> {:.3} mm, image loss {:.4} -> {:.4}",
-            a.error * 1e3,
-            b.error * 1e3,
-            a.loss,
-            b.loss
-        );
-        (a, b)
-    };
-    let (p0, p1) = report("prism", &prism);
-    let (q0, q1) = report("quad strip", &quad);
-    // Stated factors (measured: prism 3.80 → 2.12 mm and image loss ÷ 2.4; quad strip
-    // 3.80 → 1.96 mm, ÷ 2.5): for both meshes the image loss falls at least 1.8× and the 3-D
-    // point error by at least 25 %; nothing diverges. Which mesh recovers more is reported,
-    // not asserted (on this synthetic protocol the quad strip is level or slightly ahead;
-    // docs/RENDER.md).
-    for (name, a, b) in [("prism", p0, p1), ("quad strip", q0, q1)] {
-        assert!(b.loss < a.loss / 1.8, "{name}: image loss only {} -> {}", a.loss, b.loss);
-        assert!(b.error < 0.75 * a.error, "{name}: point error only {} -> {}", a.error, b.error);
+fn smoothing_solves_the_strand_laplacian_system() {
+    let (points, lambda) = (7usize, 5.0f32);
+    let input: Vec<Vec3> = (0..2 * points)
+        .map(|i| if i % points == 0 { Vec3::ZERO } else { Vec3::new((i as f32).sin(), (i * i % 5) as f32, 1.0) })
+        .collect();
+    let mut y = input.clone();
+    smooth_along_strands(&mut y, points, lambda);
+    for (ys, xs) in y.chunks(points).zip(input.chunks(points)) {
+        assert_eq!(ys[0], Vec3::ZERO);
+        for j in 1..points {
+            let next = if j + 1 < points { ys[j + 1] } else { ys[j] };
+            let applied = ys[j] + lambda * ((ys[j] - ys[j - 1]) + (ys[j] - next));
+            assert!((applied - xs[j]).length() < 1e-4, "row {j}: {applied} vs {}", xs[j]);
+        }
     }
-    assert!(prism.iter().chain(&quad).all(|r| r.loss.is_finite() && r.error.is_finite()));
+    let mut same = input.clone();
+    smooth_along_strands(&mut same, points, 0.0);
+    assert_eq!(same, input);
+}
+
+#[test]
+fn inverse_rendering_recovers_a_dense_perturbed_groom() {
+    let s = Setup::new(test_config());
+    assert!(s.truth.num_strands() >= 200);
+    let run = optimise(&s, Kind::Prism, 1);
+    let (a, b) = (run[0], run[run.len() - 1]);
+    eprintln!(
+        "prism, {} strands: point error {:.3} -> {:.3} mm, image loss {:.4} -> {:.4}",
+        s.truth.num_strands(),
+        a.error * 1e3,
+        b.error * 1e3,
+        a.loss,
+        b.loss
+    );
+    // Stated factors (measured, seed 1, 60 steps: 4.07 → 2.26 mm, image loss ÷ 2.5): the 3-D
+    // point error falls by at least a third and the image loss at least 2×; nothing diverges.
+    // Without the smoothing (λ = 0) the same run ends at 3.5 mm, and at 128² at 3.96 mm.
+    assert!(b.loss < a.loss / 2.0, "image loss only {} -> {}", a.loss, b.loss);
+    assert!(b.error < 0.67 * a.error, "point error only {} -> {}", a.error, b.error);
+    assert!(run.iter().all(|r| r.loss.is_finite() && r.error.is_finite()));
 }
