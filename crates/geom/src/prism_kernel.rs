@@ -52,12 +52,11 @@ pub(crate) struct ForwardScratch<T> {
     offsets: Vec<T>,
     /// Vertex rows, 3K × P.
     verts: Vec<T>,
-    /// Twice-area normals of the two triangles of each side quad, 3K rows × (P + 1) with a
-    /// zero at each end so every vertex sums the same six terms.
-    t1: Vec<T>,
-    t2: Vec<T>,
-    /// Vertex normal rows, 3K × P.
-    normals: Vec<T>,
+    /// Each vertex's share of the twice-area normals of the quads on its own ring's side
+    /// (`lower`: quads j..j+1 at vertex j) and on the previous ring's side (`upper`), 3K rows
+    /// × P each; `lower` ends up holding the vertex normals.
+    lower: Vec<T>,
+    upper: Vec<T>,
 }
 
 impl<T: Real> ForwardScratch<T> {
@@ -67,9 +66,8 @@ impl<T: Real> ForwardScratch<T> {
             frames: Frames::new(p),
             offsets: vec![T::ZERO; 6 * p],
             verts: vec![T::ZERO; 3 * k * p],
-            t1: vec![T::ZERO; 3 * k * (p + 1)],
-            t2: vec![T::ZERO; 3 * k * (p + 1)],
-            normals: vec![T::ZERO; 3 * k * p],
+            lower: vec![T::ZERO; 3 * k * p],
+            upper: vec![T::ZERO; 3 * k * p],
         }
     }
 }
@@ -151,79 +149,183 @@ fn forward_strand<T: Real>(
 }
 
 /// Area-weighted vertex normals of one strand from the vertex rows in `sc.verts`.
+///
+/// Quad (j, e) has corners A = v[j,e], B = v[j,e+1], C = v[j+1,e], D = v[j+1,e+1] and
+/// triangles T1 = (B − A) × (C − A), T2 = (D − B) × (C − B) (twice-area normals), whose sum
+/// is the quad's S = (D − A) × (C − B). Each vertex sums the triangles it belongs to:
+/// A gets T1, B and C get S, D gets T2, so
+/// `n[j,e] = T1(j,e) + S(j,e−1)` (its own ring's quads, `lower`) `+ S(j−1,e) + T2(j−1,e−1)`
+/// (the previous ring's, `upper`), plus the cap fans at the two end rings.
 #[inline(always)]
 fn strand_normals<T: Real>(kern: &Kernel<T>, pts: &[V3<T>], sc: &mut ForwardScratch<T>, out_n: &mut [V3<T>]) {
     let (p, k) = (kern.p, kern.k);
-    let q = p + 1;
-    // Triangle normals of quad (j, e): A = v[j,e], B = v[j,e+1], C = v[j+1,e], D = v[j+1,e+1];
-    // T1 = (B − A) × (C − A), T2 = (D − B) × (C − B), stored at index j + 1.
-    for e in 0..k {
-        let (t1, t2) = (&mut sc.t1[3 * e * q..3 * (e + 1) * q], &mut sc.t2[3 * e * q..3 * (e + 1) * q]);
-        if !kern.has_quad(e) {
-            t1.fill(T::ZERO);
-            t2.fill(T::ZERO);
-            continue;
+    const N: usize = 8;
+    // Chunks of N quad rows; the last one is moved back to end at row P − 2 (rewriting a
+    // few rows with the same values) so there is no partial chunk.
+    if p > N {
+        let mut j0 = 0;
+        while j0 < p - 1 {
+            let j = j0.min(p - 1 - N);
+            quad_chunk::<T, N>(kern, &sc.verts, j, &mut sc.lower, &mut sc.upper);
+            j0 += N;
         }
-        let [ax, ay, az] = vrow(&sc.verts, e, p);
-        let [bx, by, bz] = vrow(&sc.verts, (e + 1) % k, p);
-        let (t1x, t1) = t1.split_at_mut(q);
-        let (t1y, t1z) = t1.split_at_mut(q);
-        let (t2x, t2) = t2.split_at_mut(q);
-        let (t2y, t2z) = t2.split_at_mut(q);
-        quad_normals(ax, ay, az, bx, by, bz, t1x, t1y, t1z, t2x, t2y, t2z);
-        for t in [t1x, t1y, t1z, t2x, t2y, t2z] {
-            t[0] = T::ZERO;
-            t[p] = T::ZERO;
+    } else {
+        for j in 0..p - 1 {
+            quad_chunk::<T, 1>(kern, &sc.verts, j, &mut sc.lower, &mut sc.upper);
         }
     }
-    // v[j,e] touches T1(j,e) as A, T1 and T2 of (j,e−1) as B, T1 and T2 of (j−1,e) as C,
-    // and T2(j−1,e−1) as D.
+    // Ends: the last ring has no quads above it, the first none below; the caps go there.
+    let (mut c0n, mut c1n) = (V3::zero(), V3::zero());
+    let last = p - 1;
+    let at =
+        |buf: &[T], j: usize, e: usize| V3::new(buf[3 * e * p + j], buf[(3 * e + 1) * p + j], buf[(3 * e + 2) * p + j]);
+    let set = |buf: &mut [T], j: usize, e: usize, n: V3<T>| {
+        buf[3 * e * p + j] = n.x;
+        buf[(3 * e + 1) * p + j] = n.y;
+        buf[(3 * e + 2) * p + j] = n.z;
+    };
     for e in 0..k {
-        let em = (e + k - 1) % k;
-        for axis in 0..3 {
-            let t1e = row(&sc.t1, 3 * e + axis, q);
-            let t2e = row(&sc.t2, 3 * e + axis, q);
-            let t1m = row(&sc.t1, 3 * em + axis, q);
-            let t2m = row(&sc.t2, 3 * em + axis, q);
-            let dst = &mut sc.normals[(3 * e + axis) * p..(3 * e + axis + 1) * p];
-            for j in 0..p {
-                dst[j] = t1e[j + 1] + t1m[j + 1] + t2m[j + 1] + t1e[j] + t2e[j] + t2m[j];
-            }
-        }
+        set(&mut sc.lower, last, e, V3::zero());
+        set(&mut sc.upper, 0, e, V3::zero());
     }
     // Caps: fans (C0, v[0,e+1], v[0,e]) and (C1, v[last,e], v[last,e+1]).
-    let (mut c0n, mut c1n) = (V3::zero(), V3::zero());
     if k >= 3 {
-        let last = p - 1;
-        let at = |buf: &[T], j: usize, e: usize| {
-            V3::new(buf[3 * e * p + j], buf[(3 * e + 1) * p + j], buf[(3 * e + 2) * p + j])
-        };
-        let add = |buf: &mut [T], j: usize, e: usize, n: V3<T>| {
-            buf[3 * e * p + j] += n.x;
-            buf[(3 * e + 1) * p + j] += n.y;
-            buf[(3 * e + 2) * p + j] += n.z;
-        };
+        let (c0, c1) = (pts[0], pts[last]);
         for e in 0..k {
             let e1 = (e + 1) % k;
-            let (c0, c1) = (pts[0], pts[last]);
             let n0 = (at(&sc.verts, 0, e1) - c0).cross(at(&sc.verts, 0, e) - c0);
             let n1 = (at(&sc.verts, last, e) - c1).cross(at(&sc.verts, last, e1) - c1);
             c0n += n0;
             c1n += n1;
-            for (j, ee, n) in [(0, e, n0), (0, e1, n0), (last, e, n1), (last, e1, n1)] {
-                add(&mut sc.normals, j, ee, n);
+            for ee in [e, e1] {
+                let sum = at(&sc.upper, 0, ee) + n0;
+                set(&mut sc.upper, 0, ee, sum);
+                let sum = at(&sc.lower, last, ee) + n1;
+                set(&mut sc.lower, last, ee, sum);
             }
         }
     }
     for e in 0..k {
-        let (nx, rest) = sc.normals[3 * e * p..3 * (e + 1) * p].split_at_mut(p);
+        let (nx, rest) = sc.lower[3 * e * p..3 * (e + 1) * p].split_at_mut(p);
         let (ny, nz) = rest.split_at_mut(p);
-        normalize_rows(nx, ny, nz);
+        let [ux, uy, uz] = vrow(&sc.upper, e, p);
+        add_normalize_rows(nx, ny, nz, ux, uy, uz);
     }
-    T::interleave_rows(&sc.normals, 3 * k, p, flat_mut(&mut out_n[..p * k]));
+    T::interleave_rows(&sc.lower, 3 * k, p, flat_mut(&mut out_n[..p * k]));
     if k >= 3 {
         out_n[p * k] = c0n.normalize_or_zero();
         out_n[p * k + 1] = c1n.normalize_or_zero();
+    }
+}
+
+/// `N` points' worth of one coordinate triple, in local arrays (vector registers).
+#[derive(Clone, Copy)]
+struct Pack3<T, const N: usize> {
+    x: [T; N],
+    y: [T; N],
+    z: [T; N],
+}
+
+impl<T: Real, const N: usize> Pack3<T, N> {
+    #[inline(always)]
+    fn zero() -> Self {
+        Self { x: [T::ZERO; N], y: [T::ZERO; N], z: [T::ZERO; N] }
+    }
+    /// Points j..j+N of side `e` from rows `3e + axis` of `p` values.
+    ///
+    /// # Safety
+    /// `j + N ≤ p` and `rows.len() ≥ 3(e + 1)·p` (checked once per chunk by the caller, so
+    /// the chunk's dozens of loads and stores carry no bounds checks of their own).
+    #[inline(always)]
+    unsafe fn load(rows: &[T], p: usize, e: usize, j: usize) -> Self {
+        // SAFETY: in bounds by the contract above; [T; N] has T's alignment, read unaligned.
+        let r = |a: usize| unsafe { std::ptr::read_unaligned(rows.as_ptr().add((3 * e + a) * p + j) as *const [T; N]) };
+        Self { x: r(0), y: r(1), z: r(2) }
+    }
+    /// # Safety
+    /// As for [`load`](Self::load).
+    #[inline(always)]
+    unsafe fn store(&self, rows: &mut [T], p: usize, e: usize, j: usize) {
+        let base = rows.as_mut_ptr();
+        for (a, v) in [self.x, self.y, self.z].into_iter().enumerate() {
+            // SAFETY: in bounds by the contract above.
+            unsafe { std::ptr::write_unaligned(base.add((3 * e + a) * p + j) as *mut [T; N], v) };
+        }
+    }
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(T, T) -> T) -> Self {
+        let mut r = self;
+        for l in 0..N {
+            (r.x[l], r.y[l], r.z[l]) = (f(self.x[l], o.x[l]), f(self.y[l], o.y[l]), f(self.z[l], o.z[l]));
+        }
+        r
+    }
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        self.zip(o, |a, b| a + b)
+    }
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        self.zip(o, |a, b| a - b)
+    }
+    #[inline(always)]
+    fn cross(self, o: Self) -> Self {
+        let mut r = self;
+        for l in 0..N {
+            let c = V3::new(self.x[l], self.y[l], self.z[l]).cross(V3::new(o.x[l], o.y[l], o.z[l]));
+            (r.x[l], r.y[l], r.z[l]) = (c.x, c.y, c.z);
+        }
+        r
+    }
+}
+
+/// Twice-area normals `(T1, S, T2)` of quad strip `e` at rows j..j+N (zero where the mesh
+/// has no such quad).
+///
+/// # Safety
+/// `j + N < p` and `verts.len() ≥ 3K·p`.
+#[inline(always)]
+unsafe fn quad_pack<T: Real, const N: usize>(kern: &Kernel<T>, verts: &[T], e: usize, j: usize) -> [Pack3<T, N>; 3] {
+    if !kern.has_quad(e) {
+        return [Pack3::zero(); 3];
+    }
+    let (p, e1) = (kern.p, (e + 1) % kern.k);
+    // SAFETY: rows j..j+N+1 of sides e, e1 < K exist by the contract.
+    let (a, b, c, d) = unsafe {
+        (
+            Pack3::<T, N>::load(verts, p, e, j),
+            Pack3::load(verts, p, e1, j),
+            Pack3::load(verts, p, e, j + 1),
+            Pack3::load(verts, p, e1, j + 1),
+        )
+    };
+    let t1 = b.sub(a).cross(c.sub(a));
+    let s = d.sub(a).cross(c.sub(b));
+    [t1, s, s.sub(t1)]
+}
+
+/// `lower` at rows j..j+N and `upper` at rows j+1..j+N+1 for every side (see
+/// [`strand_normals`]). Each quad is computed once: quad 0 is kept for side 0, which is
+/// written last (it needs quad K − 1).
+#[inline(always)]
+fn quad_chunk<T: Real, const N: usize>(kern: &Kernel<T>, verts: &[T], j: usize, lower: &mut [T], upper: &mut [T]) {
+    let (p, k) = (kern.p, kern.k);
+    let n = 3 * k * p;
+    assert!(j + N < p && verts.len() >= n && lower.len() >= n && upper.len() >= n);
+    // SAFETY: the assertion above is the contract of quad_pack, load and store for every
+    // side e < K at rows j..j+N+1.
+    unsafe {
+        let first = quad_pack::<T, N>(kern, verts, 0, j);
+        let [_, mut s_prev, mut t2_prev] = first;
+        for e in 1..k {
+            let [t1, s, t2] = quad_pack::<T, N>(kern, verts, e, j);
+            t1.add(s_prev).store(lower, p, e, j);
+            s.add(t2_prev).store(upper, p, e, j + 1);
+            (s_prev, t2_prev) = (s, t2);
+        }
+        let [t1, s, _] = first;
+        t1.add(s_prev).store(lower, p, 0, j);
+        s.add(t2_prev).store(upper, p, 0, j + 1);
     }
 }
 
@@ -387,51 +489,13 @@ fn ring_offsets<T: Real>(
     }
 }
 
-/// Twice-area normals of the two triangles of every quad of one side, written at j + 1.
-#[allow(clippy::too_many_arguments)]
+/// `n = normalize(n + u)` row by row (the two halves of each vertex normal).
 #[inline(always)]
-fn quad_normals<T: Real>(
-    ax: &[T],
-    ay: &[T],
-    az: &[T],
-    bx: &[T],
-    by: &[T],
-    bz: &[T],
-    t1x: &mut [T],
-    t1y: &mut [T],
-    t1z: &mut [T],
-    t2x: &mut [T],
-    t2y: &mut [T],
-    t2z: &mut [T],
-) {
-    let p = ax.len();
-    let (ay, az, bx, by, bz) = (&ay[..p], &az[..p], &bx[..p], &by[..p], &bz[..p]);
-    let (t1x, t1y, t1z, t2x, t2y, t2z) = (
-        &mut t1x[..p + 1],
-        &mut t1y[..p + 1],
-        &mut t1z[..p + 1],
-        &mut t2x[..p + 1],
-        &mut t2y[..p + 1],
-        &mut t2z[..p + 1],
-    );
-    for j in 0..p - 1 {
-        let a = V3::new(ax[j], ay[j], az[j]);
-        let b = V3::new(bx[j], by[j], bz[j]);
-        let c = V3::new(ax[j + 1], ay[j + 1], az[j + 1]);
-        let d = V3::new(bx[j + 1], by[j + 1], bz[j + 1]);
-        let n1 = (b - a).cross(c - a);
-        let n2 = (d - b).cross(c - b);
-        (t1x[j + 1], t1y[j + 1], t1z[j + 1]) = (n1.x, n1.y, n1.z);
-        (t2x[j + 1], t2y[j + 1], t2z[j + 1]) = (n2.x, n2.y, n2.z);
-    }
-}
-
-#[inline(always)]
-fn normalize_rows<T: Real>(nx: &mut [T], ny: &mut [T], nz: &mut [T]) {
+fn add_normalize_rows<T: Real>(nx: &mut [T], ny: &mut [T], nz: &mut [T], ux: &[T], uy: &[T], uz: &[T]) {
     let p = nx.len();
-    let (ny, nz) = (&mut ny[..p], &mut nz[..p]);
+    let (ny, nz, ux, uy, uz) = (&mut ny[..p], &mut nz[..p], &ux[..p], &uy[..p], &uz[..p]);
     for j in 0..p {
-        let n = V3::new(nx[j], ny[j], nz[j]).normalize_or_zero();
+        let n = (V3::new(nx[j], ny[j], nz[j]) + V3::new(ux[j], uy[j], uz[j])).normalize_or_zero();
         (nx[j], ny[j], nz[j]) = (n.x, n.y, n.z);
     }
 }
@@ -561,4 +625,59 @@ pub(crate) fn backward_block_f32(
         return;
     }
     backward_block(kern, radius, first, pts, g, gp, gw)
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::prism::{prism_backward_into, prismatize_into, PrismConfig, Radius, StrandMesh};
+    use crate::prism_bench::{synthetic_groom, SYNTHETIC_CENTER};
+    use glam::Vec3;
+
+    /// The fused normal pass (chunks of 8 quad rows, the last chunk moved back; single rows
+    /// for short strands) gives the mesh's own area-weighted vertex normals, for every K
+    /// and for strands shorter than, equal to and longer than a chunk.
+    #[test]
+    fn normals_are_the_meshs_area_weighted_normals() {
+        for sides in [2, 3, 4, 5, 8] {
+            for points in [2, 3, 8, 9, 10, 17, 100] {
+                let hair = synthetic_groom(5, points, 7);
+                let cfg = PrismConfig { sides, center: SYNTHETIC_CENTER };
+                let mut mesh = StrandMesh::new();
+                prismatize_into(hair.points(), points, Radius::Uniform(0.002), &cfg, &mut mesh).unwrap();
+                let want = mesh.to_trimesh().vertex_normals();
+                for (i, (a, b)) in mesh.normals().iter().zip(&want).enumerate() {
+                    assert!((*a - *b).length() < 2e-5, "K={sides} P={points} vertex {i}: {a} vs {b}");
+                }
+            }
+        }
+    }
+
+    /// Strands are split into fixed blocks, so the thread count cannot change a bit of the
+    /// output, forward or backward.
+    #[test]
+    fn results_do_not_depend_on_the_thread_count() {
+        let (strands, points) = (200, 100);
+        let hair = synthetic_groom(strands, points, 3);
+        let cfg = PrismConfig { sides: 4, center: SYNTHETIC_CENTER };
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let mut mesh = StrandMesh::new();
+                prismatize_into(hair.points(), points, Radius::Uniform(0.001), &cfg, &mut mesh).unwrap();
+                let g: Vec<Vec3> =
+                    (0..mesh.positions().len()).map(|i| Vec3::new((i % 7) as f32 - 3.0, 1.0, (i % 5) as f32)).collect();
+                let mut gp = vec![Vec3::ZERO; hair.num_points()];
+                let mut gw = vec![0.0f32; strands];
+                prism_backward_into(hair.points(), points, Radius::Uniform(0.001), &cfg, &g, &mut gp, &mut gw).unwrap();
+                let bits = |v: &[Vec3]| v.iter().flat_map(|q| q.to_array().map(f32::to_bits)).collect::<Vec<u32>>();
+                (
+                    bits(mesh.positions()),
+                    bits(mesh.normals()),
+                    bits(&gp),
+                    gw.iter().map(|w| w.to_bits()).collect::<Vec<_>>(),
+                )
+            })
+        };
+        assert!(run(1) == run(2), "outputs differ between 1 and 2 threads");
+    }
 }
