@@ -159,21 +159,10 @@ fn forward_strand<T: Real>(
 #[inline(always)]
 fn strand_normals<T: Real>(kern: &Kernel<T>, pts: &[V3<T>], sc: &mut ForwardScratch<T>, out_n: &mut [V3<T>]) {
     let (p, k) = (kern.p, kern.k);
-    const N: usize = 8;
-    // Chunks of N quad rows; the last one is moved back to end at row P − 2 (rewriting a
-    // few rows with the same values) so there is no partial chunk.
-    if p > N {
-        let mut j0 = 0;
-        while j0 < p - 1 {
-            let j = j0.min(p - 1 - N);
-            quad_chunk::<T, N>(kern, &sc.verts, j, &mut sc.lower, &mut sc.upper);
-            j0 += N;
-        }
-    } else {
-        for j in 0..p - 1 {
-            quad_chunk::<T, 1>(kern, &sc.verts, j, &mut sc.lower, &mut sc.upper);
-        }
-    }
+    chunked(p - 1, |j, wide| match wide {
+        true => quad_chunk::<T, CHUNK>(kern, &sc.verts, j, &mut sc.lower, &mut sc.upper),
+        false => quad_chunk::<T, 1>(kern, &sc.verts, j, &mut sc.lower, &mut sc.upper),
+    });
     // Ends: the last ring has no quads above it, the first none below; the caps go there.
     let (mut c0n, mut c1n) = (V3::zero(), V3::zero());
     let last = p - 1;
@@ -218,6 +207,26 @@ fn strand_normals<T: Real>(kern: &Kernel<T>, pts: &[V3<T>], sc: &mut ForwardScra
     }
 }
 
+/// Points per chunk of the chunked passes (one AVX register of `f32`).
+const CHUNK: usize = 8;
+
+/// Runs a pass over `0..len` in chunks of [`CHUNK`]: `f(j, true)` covers j..j+CHUNK, and
+/// the last chunk is moved back to end at `len` (redoing a few indices, which is harmless
+/// for passes that write rather than accumulate), so there is no scalar tail; below one
+/// chunk, `f(j, false)` for every single j.
+#[inline(always)]
+fn chunked(len: usize, mut f: impl FnMut(usize, bool)) {
+    if len >= CHUNK {
+        let mut j = 0;
+        while j < len {
+            f(j.min(len - CHUNK), true);
+            j += CHUNK;
+        }
+    } else {
+        (0..len).for_each(|j| f(j, false));
+    }
+}
+
 /// `N` points' worth of one coordinate triple, in local arrays (vector registers).
 #[derive(Clone, Copy)]
 struct Pack3<T, const N: usize> {
@@ -259,6 +268,10 @@ impl<T: Real, const N: usize> Pack3<T, N> {
             (r.x[l], r.y[l], r.z[l]) = (f(self.x[l], o.x[l]), f(self.y[l], o.y[l]), f(self.z[l], o.z[l]));
         }
         r
+    }
+    #[inline(always)]
+    fn scale(self, c: T) -> Self {
+        self.zip(self, |a, _| a * c)
     }
     #[inline(always)]
     fn add(self, o: Self) -> Self {
@@ -383,18 +396,11 @@ fn backward_strand<T: Real>(
     let (p, k) = (kern.p, kern.k);
     sc.frames.compute(pts, Reference::FromCenter(kern.center));
     T::deinterleave_rows(flat(&g[..p * k]), 3 * k, p, &mut sc.grad);
-    // Ring sums, row by row: s0 (rows 0–2), sc (3–5), ss (6–8).
-    for (e, &(co, si)) in kern.trig.iter().enumerate() {
-        for axis in 0..3 {
-            let src = row(&sc.grad, 3 * e + axis, p);
-            let (s0, rest) = sc.sums.split_at_mut(3 * p);
-            let (scs, sss) = rest.split_at_mut(3 * p);
-            let s0 = &mut s0[axis * p..(axis + 1) * p];
-            let scs = &mut scs[axis * p..(axis + 1) * p];
-            let sss = &mut sss[axis * p..(axis + 1) * p];
-            ring_sums(e == 0, co, si, src, s0, scs, sss);
-        }
-    }
+    // Ring sums: s0 (rows 0–2), sc (3–5), ss (6–8).
+    chunked(p, |j, wide| match wide {
+        true => ring_sums_chunk::<T, CHUNK>(kern, &sc.grad, j, &mut sc.sums),
+        false => ring_sums_chunk::<T, 1>(kern, &sc.grad, j, &mut sc.sums),
+    });
     // Per point: v = p + w (cos θ n + sin θ b), b = u × n, n and u from the frame.
     {
         let f = &sc.frames;
@@ -500,21 +506,24 @@ fn add_normalize_rows<T: Real>(nx: &mut [T], ny: &mut [T], nz: &mut [T], ux: &[T
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+/// Ring sums `Σ_e g_e`, `Σ_e cos θ_e g_e`, `Σ_e sin θ_e g_e` of the dL/dv rows at points
+/// j..j+N, accumulated in registers over the sides and written once.
 #[inline(always)]
-fn ring_sums<T: Real>(first: bool, co: T, si: T, src: &[T], s0: &mut [T], sc: &mut [T], ss: &mut [T]) {
-    let p = src.len();
-    let (s0, sc, ss) = (&mut s0[..p], &mut sc[..p], &mut ss[..p]);
-    if first {
-        for j in 0..p {
-            (s0[j], sc[j], ss[j]) = (src[j], src[j] * co, src[j] * si);
+fn ring_sums_chunk<T: Real, const N: usize>(kern: &Kernel<T>, grad: &[T], j: usize, sums: &mut [T]) {
+    let (p, k) = (kern.p, kern.k);
+    assert!(j + N <= p && grad.len() >= 3 * k * p && sums.len() >= 9 * p);
+    // SAFETY: the assertion is the contract of `load` (sides e < K) and `store` (rows 0–8).
+    unsafe {
+        let (co, si) = kern.trig[0];
+        let g = Pack3::<T, N>::load(grad, p, 0, j);
+        let (mut s0, mut sc, mut ss) = (g, g.scale(co), g.scale(si));
+        for (e, &(co, si)) in kern.trig.iter().enumerate().skip(1) {
+            let g = Pack3::load(grad, p, e, j);
+            (s0, sc, ss) = (s0.add(g), sc.add(g.scale(co)), ss.add(g.scale(si)));
         }
-    } else {
-        for j in 0..p {
-            s0[j] += src[j];
-            sc[j] += src[j] * co;
-            ss[j] += src[j] * si;
-        }
+        s0.store(sums, p, 0, j);
+        sc.store(sums, p, 1, j);
+        ss.store(sums, p, 2, j);
     }
 }
 
