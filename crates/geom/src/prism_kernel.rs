@@ -48,8 +48,6 @@ impl<T: Real> Kernel<T> {
 /// Per-task scratch of the forward pass.
 pub(crate) struct ForwardScratch<T> {
     frames: Frames<T>,
-    /// w·n and w·(u × n), 6 rows.
-    offsets: Vec<T>,
     /// Vertex rows, 3K × P.
     verts: Vec<T>,
     /// Each vertex's share of the twice-area normals of the quads on its own ring's side
@@ -64,7 +62,6 @@ impl<T: Real> ForwardScratch<T> {
         let (p, k) = (kern.p, kern.k);
         Self {
             frames: Frames::new(p),
-            offsets: vec![T::ZERO; 6 * p],
             verts: vec![T::ZERO; 3 * k * p],
             lower: vec![T::ZERO; 3 * k * p],
             upper: vec![T::ZERO; 3 * k * p],
@@ -113,31 +110,12 @@ fn forward_strand<T: Real>(
     let (p, k) = (kern.p, kern.k);
     let f = &mut sc.frames;
     f.compute(pts, Reference::FromCenter(kern.center));
-    // Offsets w·n and w·b with b = u × n.
-    {
-        let (o, rest) = sc.offsets.split_at_mut(3 * p);
-        let (onx, o) = o.split_at_mut(p);
-        let (ony, onz) = o.split_at_mut(p);
-        let (obx, rest) = rest.split_at_mut(p);
-        let (oby, obz) = rest.split_at_mut(p);
-        ring_offsets(f, w, onx, ony, onz, obx, oby, obz);
-    }
-    // Vertex rows: v[j,e] = p_j + cos θ_e·w n_j + sin θ_e·w b_j.
-    for (e, &(co, si)) in kern.trig.iter().enumerate() {
-        for axis in 0..3 {
-            let pa = match axis {
-                0 => &f.px[..p],
-                1 => &f.py[..p],
-                _ => &f.pz[..p],
-            };
-            let on = row(&sc.offsets, axis, p);
-            let ob = row(&sc.offsets, 3 + axis, p);
-            let dst = &mut sc.verts[(3 * e + axis) * p..(3 * e + axis + 1) * p];
-            for j in 0..p {
-                dst[j] = pa[j] + on[j] * co + ob[j] * si;
-            }
-        }
-    }
+    // Vertex rows: v[j,e] = p_j + cos θ_e·w n_j + sin θ_e·w b_j with b = u × n.
+    let f = &sc.frames;
+    chunked(p, |j, wide| match wide {
+        true => vertex_chunk::<T, CHUNK>(kern, f, w, j, &mut sc.verts),
+        false => vertex_chunk::<T, 1>(kern, f, w, j, &mut sc.verts),
+    });
     T::interleave_rows(&sc.verts, 3 * k, p, flat_mut(&mut out_v[..p * k]));
     if k >= 3 {
         out_v[p * k] = pts[0];
@@ -289,6 +267,26 @@ impl<T: Real, const N: usize> Pack3<T, N> {
             (r.x[l], r.y[l], r.z[l]) = (c.x, c.y, c.z);
         }
         r
+    }
+}
+
+/// Vertex rows of every side at points j..j+N, from the frame rows in registers.
+#[inline(always)]
+fn vertex_chunk<T: Real, const N: usize>(kern: &Kernel<T>, f: &Frames<T>, w: T, j: usize, verts: &mut [T]) {
+    let p = kern.p;
+    let at = |x: &[T], y: &[T], z: &[T]| -> Pack3<T, N> {
+        let r = |v: &[T]| -> [T; N] { v[j..j + N].try_into().unwrap() };
+        Pack3 { x: r(x), y: r(y), z: r(z) }
+    };
+    let pos = at(&f.px, &f.py, &f.pz);
+    let n = at(&f.nx, &f.ny, &f.nz);
+    let wb = at(&f.ux, &f.uy, &f.uz).cross(n).scale(w);
+    let wn = n.scale(w);
+    assert!(j + N <= p && verts.len() >= 3 * kern.k * p);
+    for (e, &(co, si)) in kern.trig.iter().enumerate() {
+        let v = pos.add(wn.scale(co)).add(wb.scale(si));
+        // SAFETY: e < K and j + N ≤ p, checked above.
+        unsafe { v.store(verts, p, e, j) };
     }
 }
 
@@ -470,30 +468,6 @@ fn sum_lanes<T: Real>(v: &[T]) -> T {
 // parameter: after inlining, the compiler still knows they do not alias and vectorizes
 // without run-time overlap checks (which it otherwise hoists over the whole strand, where
 // the rows of one buffer do interleave, and then always takes the scalar path).
-
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn ring_offsets<T: Real>(
-    f: &Frames<T>,
-    w: T,
-    onx: &mut [T],
-    ony: &mut [T],
-    onz: &mut [T],
-    obx: &mut [T],
-    oby: &mut [T],
-    obz: &mut [T],
-) {
-    let p = f.len();
-    let (ux, uy, uz, nx, ny, nz) = (&f.ux[..p], &f.uy[..p], &f.uz[..p], &f.nx[..p], &f.ny[..p], &f.nz[..p]);
-    let (onx, ony, onz, obx, oby, obz) =
-        (&mut onx[..p], &mut ony[..p], &mut onz[..p], &mut obx[..p], &mut oby[..p], &mut obz[..p]);
-    for j in 0..p {
-        let (u, n) = (V3::new(ux[j], uy[j], uz[j]), V3::new(nx[j], ny[j], nz[j]));
-        let b = u.cross(n);
-        (onx[j], ony[j], onz[j]) = (n.x * w, n.y * w, n.z * w);
-        (obx[j], oby[j], obz[j]) = (b.x * w, b.y * w, b.z * w);
-    }
-}
 
 /// `n = normalize(n + u)` row by row (the two halves of each vertex normal).
 #[inline(always)]
