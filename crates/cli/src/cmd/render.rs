@@ -170,10 +170,56 @@ fn load_scene(dir: &Path) -> anyhow::Result<(Scene, Vec3, f32)> {
     Ok((scene, c, r.max(1e-3)))
 }
 
-/// ±12% brightness per strand (deterministic), so a groom does not shade as one sheet.
+/// Brightness per strand in 0.75–1.15 (deterministic), so a groom does not shade as one
+/// sheet and neighbouring strands stay apart (light colours, silver and blond, saturate
+/// in the tone curve and need the darker side).
 fn strand_jitter(i: usize) -> f32 {
-    let x = (i as u32).wrapping_mul(2_654_435_761) >> 8;
-    0.88 + 0.24 * (x as f32 / (1 << 24) as f32)
+    0.75 + 0.4 * hash_unit(i, 0)
+}
+
+/// Deterministic hash of (strand, channel) → [0, 1).
+fn hash_unit(i: usize, k: u32) -> f32 {
+    let x = (i as u32).wrapping_mul(2_654_435_761) ^ k.wrapping_mul(0x85eb_ca6b);
+    let x = (x ^ (x >> 15)).wrapping_mul(0x2c1b_3c6d);
+    (x >> 8) as f32 / (1 << 24) as f32
+}
+
+/// Strands drawn by previews of a subset of a groom (generate draws an evenly spread few
+/// thousand of the dense strands): below this count every strand gets child strands.
+const PREVIEW_DRAWN_STRANDS: usize = 7500;
+
+/// Adds child strands next to each strand (as hair renderers interpolate children around
+/// guides) until about [`PREVIEW_DRAWN_STRANDS`] are drawn, at most 3 per strand: each
+/// follows its parent, offset sideways and away from `center` (never toward the head) by
+/// 2–5 mm at the tip, growing from 0 at the root as t². Returns the strands (parents first) and
+/// the parent index of each.
+fn with_children(strands: &StrandSet, center: Vec3) -> (StrandSet, Vec<usize>) {
+    let n = strands.num_strands();
+    let children = (PREVIEW_DRAWN_STRANDS / n.max(1)).saturating_sub(1).min(3);
+    let mut out = StrandSet::with_capacity(n * (1 + children), strands.points().len() * (1 + children));
+    let mut parent: Vec<usize> = (0..n).collect();
+    for i in 0..n {
+        out.push_strand(strands.strand(i));
+    }
+    for c in 0..children {
+        for i in 0..n {
+            let s = strands.strand(i);
+            let last = (s.len() - 1).max(1) as f32;
+            let id = (c + 1) * n + i;
+            let (side_amount, out_amount) = (2.0 * hash_unit(id, 1) - 1.0, hash_unit(id, 2));
+            let reach = 0.002 + 0.003 * hash_unit(id, 3);
+            out.push_strand_iter(s.iter().enumerate().map(|(j, &p)| {
+                let tangent = (s[(j + 1).min(s.len() - 1)] - s[j.saturating_sub(1)]).normalize_or_zero();
+                let away = p - center;
+                let away = (away - tangent * away.dot(tangent)).normalize_or_zero();
+                let side = tangent.cross(away);
+                let t = j as f32 / last;
+                p + (side * side_amount + away * out_amount) * (reach * t * t)
+            }));
+            parent.push(i);
+        }
+    }
+    (out, parent)
 }
 
 /// Prism radius for previews: DESIGN's w = sqrt(A_scalp / (π N)), with the scalp area
@@ -201,14 +247,20 @@ pub fn hair_scene(
             None => strands.resample(100),
         };
         let center = head.bounds().map_or(Vec3::ZERO, |(lo, hi)| 0.5 * (lo + hi));
-        let mesh = prism_mesh(&strands, center)?;
+        let (strands, parent) = with_children(&strands, center);
+        // Thinner than the covering rule: the children fill the gaps, and strands a pixel or
+        // less wide read as hair where 4 mm tubes read as noodles.
+        let radius = 0.7 * preview_radius(strands.num_strands());
+        let mesh = prism::prismatize(&strands, Radius::Uniform(radius), &PrismConfig { sides: 4, center })?;
         let start = scene.albedo.len();
         scene.add_strands("hair", &mesh, strands.points(), &[Vec3::splat(0.1)]);
-        // Per-vertex colour: the strand's root→tip ramp at the vertex's position along it.
+        // Per-vertex colour: the parent strand's root→tip ramp at the vertex's position along
+        // it, a brightness of its own per drawn strand.
         let n = root_linear.len().min(tip_linear.len());
         if n > 0 {
             for (k, (&s, _)) in mesh.strand_ids().iter().zip(mesh.point_indices()).enumerate() {
-                let (r, t) = (root_linear[s as usize % n], tip_linear[s as usize % n]);
+                let p = parent[s as usize];
+                let (r, t) = (root_linear[p % n], tip_linear[p % n]);
                 let a = scene.along[start + k];
                 let c = Vec3::from_array(r).lerp(Vec3::from_array(t), a);
                 scene.albedo[start + k] = c * strand_jitter(s as usize);
