@@ -52,9 +52,8 @@ enum Command {
     /// Fetch the MakeHuman head assets into the cache, or print where they are.
     #[command(subcommand)]
     Assets(cmd::assets::AssetsCommand),
-    /// Write tiny random stand-ins for the diffusion models (checks the --guidance wiring only).
-    #[command(hide = true)]
-    TinyWeights(cmd::guidance::TinyArgs),
+    /// Developer tools (`dev tiny-weights DIR`: random stand-in diffusion models).
+    Dev(cmd::dev::Args),
 }
 
 fn main() {
@@ -76,7 +75,7 @@ fn main() {
         Command::Bench(a) => cmd::bench::run(a),
         Command::Head(a) => cmd::head::run(a),
         Command::Assets(a) => cmd::assets::run(a),
-        Command::TinyWeights(a) => cmd::guidance::run_tiny(a),
+        Command::Dev(a) => cmd::dev::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

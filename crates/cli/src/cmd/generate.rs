@@ -59,19 +59,17 @@ pub struct GenerateOptions {
     /// Folder with the unpacked head assets (default: $STRANDHEAD_ASSETS, the cache, or fetch).
     #[arg(long)]
     pub assets: Option<PathBuf>,
-    /// Diffusion mode: folder holding HumanNorm's models as diffusers folders
-    /// (normal-adapted-sd1.5/, depth-adapted-sd1.5/, …; docs/DIFFUSION.md). Adds normal and
-    /// depth SDS to the hair geometry stage. Without it the run is the prior mode.
-    #[arg(long, value_name = "DIR")]
-    pub guidance: Option<PathBuf>,
+    /// Diffusion mode: `--guidance humannorm --weights DIR [--device cpu|cuda]` (cmd/guidance.rs).
+    #[command(flatten)]
+    pub guidance: super::guidance::GuidanceArgs,
+    /// The hair texture stage's flags (cmd/texture.rs).
+    #[command(flatten)]
+    pub texture: super::texture::TextureArgs,
 }
 
 /// The SDS hook `opts` asks for with `prompt` (None in the prior mode).
 pub fn guidance_hook(opts: &GenerateOptions, prompt: &str) -> Result<Option<Box<dyn GuidanceHook>>> {
-    Ok(match &opts.guidance {
-        Some(dir) => Some(Box::new(super::guidance::load(dir, prompt, opts.assets.as_deref())?)),
-        None => None,
-    })
+    super::guidance::hook(&opts.guidance, prompt, opts.assets.as_deref())
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -171,6 +169,7 @@ pub fn run_with(a: &Args, guidance: Option<Box<dyn GuidanceHook + '_>>, cancel: 
         }
         e => anyhow::Error::new(e).context("generating"),
     })?;
+    super::texture::run(&mut g, o, &a.prompt, progress.as_mut(), cancel)?;
     let staging = crate::outdir::Staging::new(&a.out)?;
     write_outputs(staging.path(), &mut g, &cfg, !o.no_turntable, progress.as_mut(), cancel)?;
     if cancel.load(Ordering::Relaxed) {
