@@ -182,16 +182,6 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
         })
         .collect();
     let mean_profile = profile.iter().sum::<f32>() / n as f32;
-    let lengths: Vec<f32> = profile
-        .iter()
-        .zip(&roots)
-        .enumerate()
-        .map(|(i, (f, rt))| {
-            let mut rng = strand_rng(opt.seed, i, 0x1e);
-            let jitter = 1.0 + 0.06 * length_noise.at(rt.position) + rng.gen_range(-0.04..0.04);
-            params.length_m * f / mean_profile * jitter
-        })
-        .collect();
 
     // Clumps: a random subset of the (blue-noise) roots are clump centres.
     let n_clumps = (n / params.clump_size.max(1)).max(1);
@@ -199,6 +189,22 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
     let tree = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(&centre_pts);
     let clump: Vec<u32> =
         roots.iter().map(|r| tree.nearest_one::<kiddo::SquaredEuclidean>(&r.position.to_array()).item as u32).collect();
+    let lengths: Vec<f32> = profile
+        .iter()
+        .zip(&roots)
+        .enumerate()
+        .map(|(i, (f, rt))| {
+            let mut rng = strand_rng(opt.seed, i, 0x1e);
+            let mut jitter = 1.0 + 0.06 * length_noise.at(rt.position) + rng.gen_range(-0.04..0.04);
+            if params.clump_length_spread > 0.0 {
+                // Whole clumps longer or shorter than their neighbours (spikes of their own height).
+                let mut crng = strand_rng(opt.seed, clump[i] as usize, 0x1f);
+                jitter *= 1.0 + crng.gen_range(-params.clump_length_spread..params.clump_length_spread);
+            }
+            params.length_m * f / mean_profile * jitter
+        })
+        .collect();
+
     let grower = Grower::new(head, &params, lay, opt.seed);
     let centrelines: Vec<Vec<Vec3>> = (0..n)
         .into_par_iter()
@@ -221,7 +227,7 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
                 let offset = roots[i].position - roots[c].position;
                 for (j, p) in line.iter_mut().enumerate() {
                     let t = j as f32 / (FINE - 1) as f32;
-                    let a = params.clump_strength * t.powf(1.5);
+                    let a = params.clump_strength * t.powf(params.clump_profile);
                     // Gather toward the centre strand, keeping a little of the root offset so
                     // the clump keeps some width.
                     let target = centre[j] + offset * 0.25 * (1.0 - t);
@@ -242,6 +248,12 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
     let phase_amp = std::f32::consts::PI * if params.envelope.is_some() { 0.6 } else { 0.5 };
     // And each coil a little more of its own phase.
     let phase_jitter = if params.envelope.is_some() { 0.2 } else { 0.12 };
+    // The afro's coils also wind at slightly different rates per strand, so neighbours that
+    // start in step drift apart toward the tips instead of lining up into rings.
+    // A smooth field of winding rates breaks the rings over the ball; a little per-strand
+    // spread keeps neighbours from lining up (within what CS_ori allows).
+    let omega_jitter = if params.envelope.is_some() { 0.02 } else { 0.0 };
+    let omega_field = SmoothNoise::new(opt.seed ^ 0x03e9, 0.1);
     let radius_field = SmoothNoise::new(opt.seed ^ 0xd1a, 0.06);
     let curl_len = |i: usize| match params.cut {
         Cut::Length if params.envelope.is_none() => Some(lengths[i]),
@@ -274,6 +286,9 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
             cp.omega /= scale;
             let mut rng = strand_rng(opt.seed, i, 0xc8);
             cp.phase += rng.gen_range(-phase_jitter..phase_jitter);
+            if omega_jitter > 0.0 {
+                cp.omega *= 1.0 + 0.06 * omega_field.at(roots[i].position) + rng.gen_range(-omega_jitter..omega_jitter);
+            }
             let curled = apply_curl(&clumped[i], &cp, curl_len(i));
             let mut out = Vec::with_capacity(opt.points);
             resample_polyline_into(&curled, opt.points, &mut out);
@@ -567,7 +582,14 @@ impl<'a> Grower<'a> {
         match self.p.flow {
             Flow::Whorl => {
                 let whorl = c + Vec3::new(0.0, 0.55, -0.8) * r;
-                let mut d = (p - whorl).normalize_or(Vec3::NEG_Z) + Vec3::NEG_Y * 0.35;
+                let away = p - whorl;
+                let radial = away.normalize_or(Vec3::NEG_Z);
+                // Around the whorl the hair turns in a spiral: leaving the point in every
+                // direction would bare the skin there; turning around it, each strand covers
+                // its neighbours' roots.
+                let axis = (whorl - c).normalize_or(Vec3::Y);
+                let swirl = axis.cross(radial) * (2.5 * (-away.length() / (0.35 * r)).exp());
+                let mut d = radial + swirl + Vec3::NEG_Y * 0.35;
                 // Front: a small quiff lifted up and back, never into the face.
                 let front = smoothstep(0.15 * r, 0.75 * r, rq.z);
                 // Up *and back*: at the forehead the surface keeps the up part (a quiff), on

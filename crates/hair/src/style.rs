@@ -61,6 +61,11 @@ pub struct StyleParams {
     /// Mean strands per clump, and how strongly tips gather to the clump's centre strand.
     pub clump_size: usize,
     pub clump_strength: f32,
+    /// How the gathering grows along the strand: the pull at fraction t of the length is
+    /// `clump_strength · t^clump_profile` (small = the clump closes early into a cone).
+    pub clump_profile: f32,
+    /// Per-clump length variation (± fraction): clumps of their own height (spikes).
+    pub clump_length_spread: f32,
     /// Per-strand direction noise (messiness).
     pub noise: f32,
     /// Curl (helix) radius before per-strand variation (metres); the curl frequency is solved
@@ -123,6 +128,8 @@ impl StyleParams {
             max_layer: 0.012,
             clump_size: 20,
             clump_strength: 0.35,
+            clump_profile: 1.5,
+            clump_length_spread: 0.0,
             noise: 0.12,
             curl_radius: 0.006,
             curl_roundness: 0.6,
@@ -171,8 +178,11 @@ impl StyleParams {
                 p.bend = 0.08;
                 p.gravity = 0.0;
                 p.side_length = 0.45;
-                p.clump_size = 14;
-                p.clump_strength = 0.6;
+                // Spikes: clumps that close early into cones, each of its own height.
+                p.clump_size = 18;
+                p.clump_strength = 0.92;
+                p.clump_profile = 0.8;
+                p.clump_length_spread = 0.15;
                 p.noise = 0.06;
             }
             Style::Mohawk => {
