@@ -68,8 +68,9 @@ pub fn relax(head: &Head, strands: &mut StrandSet, root_uv: &[Vec2], selected: &
         adam.step(&mut sub, &g);
     }
     let mut moved = 0;
+    let c = Clearance { bbox: t.bbox, ..Clearance::edit(t.avoid_face) };
     for (k, r) in rest.iter().enumerate() {
-        moved += settle(head, sub.strand_mut(k), r, t.avoid_face);
+        moved += settle_within(head, sub.strand_mut(k), r, &c);
     }
     for (k, &i) in selected.iter().enumerate() {
         strands.strand_mut(i).copy_from_slice(sub.strand(k));
@@ -77,38 +78,68 @@ pub fn relax(head: &Head, strands: &mut StrandSet, root_uv: &[Vec2], selected: &
     moved
 }
 
-/// Moves every non-root point that is inside the head (closer than [`HEAD_CLEARANCE`]) or
-/// inside the face volume out along the SDF gradient, a few rounds so that leaving one
-/// volume does not leave it in the other. Returns the number of points moved.
-pub fn project_out(head: &Head, strands: &mut StrandSet, avoid_face: bool) -> usize {
-    let mut moved = vec![false; strands.num_points()];
-    let offsets = strands.offsets().to_vec();
-    for _round in 0..4 {
-        let mut any = false;
-        for i in 0..strands.num_strands() {
-            let s = strands.strand_mut(i);
-            for (j, p) in s.iter_mut().enumerate().skip(1) {
-                let (v, g) = head.sdf.value_grad(*p);
-                if v < HEAD_CLEARANCE && g.length_squared() > 0.0 {
-                    *p += g.normalize() * (HEAD_CLEARANCE - v + 1e-4);
-                    moved[offsets[i] + j] = true;
-                    any = true;
-                }
-                if avoid_face {
-                    let (f, gf) = head.face_sdf.value_grad(*p);
-                    if f < 0.0 && gf.length_squared() > 0.0 {
-                        *p += gf.normalize() * (-f + 5e-4);
-                        moved[offsets[i] + j] = true;
-                        any = true;
-                    }
-                }
+/// The hard constraints [`settle_within`] enforces on every non-root point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Clearance {
+    /// Keep the head SDF at least this large (metres).
+    pub head: f32,
+    /// Keep the face-volume SDF at least this large (`None`: the face is not avoided, e.g.
+    /// styles with a fringe).
+    pub face: Option<f32>,
+    /// Keep inside this box.
+    pub bbox: Option<BBox>,
+}
+
+impl Clearance {
+    /// The edits' constraints: [`HEAD_CLEARANCE`] off the head, out of the face volume when
+    /// `avoid_face`, no box.
+    pub fn edit(avoid_face: bool) -> Clearance {
+        Clearance { head: HEAD_CLEARANCE, face: avoid_face.then_some(0.0), bbox: None }
+    }
+
+    /// The displacement that takes `q` out of every violated constraint (zero when none is):
+    /// a Newton step along each SDF's gradient to just past its clearance, and the step to
+    /// the nearest point of the box.
+    pub fn violation(&self, head: &Head, q: Vec3) -> Vec3 {
+        let mut dq = Vec3::ZERO;
+        let (v, g) = head.sdf.value_grad(q);
+        if v < self.head && g.length_squared() > 0.0 {
+            dq += g.normalize() * (self.head - v + 1e-4);
+        }
+        if let Some(c) = self.face {
+            let (f, gf) = head.face_sdf.value_grad(q);
+            if f < c && gf.length_squared() > 0.0 {
+                dq += gf.normalize() * (c - f + 5e-4);
             }
         }
-        if !any {
-            break;
+        if let Some(b) = &self.bbox {
+            dq += (q + dq).clamp(b.min, b.max) - (q + dq);
+        }
+        dq
+    }
+}
+
+/// [`settle_within`] on every strand of `strands` that has a non-root point violating `c`,
+/// with the strand's own segment lengths as rest lengths; strands that satisfy `c` are left
+/// bit-for-bit as they are. Returns the number of points that needed a push.
+pub fn project_out_within(head: &Head, strands: &mut StrandSet, c: &Clearance) -> usize {
+    let mut moved = 0;
+    for i in 0..strands.num_strands() {
+        let s = strands.strand_mut(i);
+        if s.iter().skip(1).any(|&q| c.violation(head, q) != Vec3::ZERO) {
+            let rest = segment_lengths(s);
+            moved += settle_within(head, s, &rest, c);
         }
     }
-    moved.iter().filter(|&&m| m).count()
+    moved
+}
+
+/// [`project_out_within`] with the edits' constraints ([`Clearance::edit`]): moves every
+/// strand with a point inside the head (closer than [`HEAD_CLEARANCE`]) or, with
+/// `avoid_face`, inside the face volume out, keeping segment lengths and the directions of
+/// the segments that were not pushed. Returns the number of points moved.
+pub fn project_out(head: &Head, strands: &mut StrandSet, avoid_face: bool) -> usize {
+    project_out_within(head, strands, &Clearance::edit(avoid_face))
 }
 
 /// Segment lengths of a polyline.
@@ -116,26 +147,18 @@ pub fn segment_lengths(p: &[Vec3]) -> Vec<f32> {
     p.windows(2).map(|w| w[0].distance(w[1])).collect()
 }
 
+/// [`settle_within`] with the edits' constraints ([`Clearance::edit`]).
+pub fn settle(head: &Head, p: &mut [Vec3], rest: &[f32], avoid_face: bool) -> usize {
+    settle_within(head, p, rest, &Clearance::edit(avoid_face))
+}
+
 /// Walks the strand from the root, giving every segment its rest length `rest[j]` again
 /// along its current direction (Adam moves points freely, which stretches strands) and
-/// pushing each point out of the head (by [`HEAD_CLEARANCE`]) and, when `avoid_face`, the
-/// face volume, before re-fixing its distance to the previous point. Strand lengths come
-/// out exactly as `rest`. Returns how many points needed a push.
-pub fn settle(head: &Head, p: &mut [Vec3], rest: &[f32], avoid_face: bool) -> usize {
-    let violation = |q: Vec3| -> Vec3 {
-        let mut dq = Vec3::ZERO;
-        let (v, g) = head.sdf.value_grad(q);
-        if v < HEAD_CLEARANCE && g.length_squared() > 0.0 {
-            dq += g.normalize() * (HEAD_CLEARANCE - v + 1e-4);
-        }
-        if avoid_face {
-            let (f, gf) = head.face_sdf.value_grad(q);
-            if f < 0.0 && gf.length_squared() > 0.0 {
-                dq += gf.normalize() * (-f + 5e-4);
-            }
-        }
-        dq
-    };
+/// moving each point out of every constraint of `c` it violates before re-fixing its
+/// distance to the previous point. Strand lengths come out as `rest` except where a point
+/// cannot satisfy `c` at its rest distance. Returns how many points needed a push.
+pub fn settle_within(head: &Head, p: &mut [Vec3], rest: &[f32], c: &Clearance) -> usize {
+    let violation = |q: Vec3| c.violation(head, q);
     let mut pushed = 0;
     // Directions of the input segments: rebuilding along them keeps every orientation (so
     // the curvature the optimiser reached survives). Re-aiming at the old point from the
@@ -163,9 +186,13 @@ pub fn settle(head: &Head, p: &mut [Vec3], rest: &[f32], avoid_face: bool) -> us
                 q = prev + (t + n * 0.5 * (round - 3) as f32).normalize() * rest[j - 1];
             }
         }
-        let dq = violation(q);
-        if dq != Vec3::ZERO {
-            // Last resort: out of the head matters more than this segment's exact length.
+        // Last resort: out of the head matters more than this segment's exact length (a
+        // few Newton steps, as the SDF is not exactly linear over the push).
+        for _ in 0..4 {
+            let dq = violation(q);
+            if dq == Vec3::ZERO {
+                break;
+            }
             q += dq;
         }
         pushed += hit as usize;

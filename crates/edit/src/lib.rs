@@ -26,7 +26,10 @@ mod transfer;
 mod util;
 
 pub use color::{color_from_hex, parse_color};
-pub use constrain::{project_out, relax, segment_lengths, settle, RelaxTargets, HEAD_CLEARANCE};
+pub use constrain::{
+    project_out, project_out_within, relax, segment_lengths, settle, settle_within, Clearance, RelaxTargets,
+    HEAD_CLEARANCE,
+};
 pub use ops::{apply, Edit, EditOptions, EditReport, Op, MIN_CUT_M, STRAIGHT_C};
 pub use region::{Region, TOP_NORMAL_Y};
 pub use transfer::{root_uvs, transfer, TransferOptions, TransferReport};

@@ -426,14 +426,12 @@ fn densify(
             let d = q - f.position;
             Vec3::new(d.dot(f.tangent), d.dot(f.bitangent), d.dot(f.normal))
         };
+        // Roots included: the new root sits as far out from the scalp as its two parents'
+        // (`strandhead_hair::roots::ROOT_STANDOFF`).
         let pts: Vec<Vec3> = sa
             .iter()
             .zip(sb)
-            .enumerate()
-            .map(|(j, (&pa, &pb))| {
-                if j == 0 {
-                    return at.position;
-                }
+            .map(|(&pa, &pb)| {
                 let l = (local(&fa, pa) + local(&fb, pb)) * 0.5;
                 at.position + at.tangent * l.x + at.bitangent * l.y + at.normal * l.z
             })

@@ -81,11 +81,9 @@ pub fn transfer(
                 dst.scalp.project(root + shift)
             }
         };
-        let new: Vec<Vec3> = s
-            .iter()
-            .enumerate()
-            .map(|(j, &p)| if j == 0 { fd.position } else { from_local(&fd, to_local(&fs, p)) })
-            .collect();
+        // The root too goes through its frame, so it keeps its stand-off from the scalp
+        // (`strandhead_hair::roots::ROOT_STANDOFF`).
+        let new: Vec<Vec3> = s.iter().map(|&p| from_local(&fd, to_local(&fs, p))).collect();
         out.strands.strand_mut(i).copy_from_slice(&new);
         out.root_uv[i] = fd.uv;
     }

@@ -113,6 +113,10 @@ pub struct RefineStage {
     /// (|C_mean − C_target| / C_target); 0 always runs. Curly styles usually arrive on target
     /// from the latent optimisation, and per-strand curvature targets would re-shape their coils.
     pub tolerance: f64,
+    /// End with an exact line search on L_cur along its gradient, through the final
+    /// projection, kept only where it lowers the whole prior loss (see `line_search_cur`).
+    /// Runs on every prompt: it is cheap, and the latent steps leave C_mean a few 1e-4 off.
+    pub line_search: bool,
 }
 
 /// Loss weights λ (paper supplement).
@@ -139,9 +143,12 @@ pub struct GeometryConfig {
     pub face_margin_m: f32,
     /// The bounding box is the initial hair's bounds enlarged by this fraction (paper ≈ 0.11).
     pub bbox_enlarge: f32,
-    /// After decoding, push every point that is still inside the head (or, without a
-    /// fringe, inside the face volume) out along the SDF gradient. Off leaves the decoder
-    /// output untouched.
+    /// After decoding (and the refine), move every strand with a point closer than
+    /// `collision_margin_m` to the head, closer than `face_margin_m` to the face volume (no
+    /// fringe) or outside the L_bbox box back within them, keeping segment lengths and the
+    /// directions of the segments that were not pushed (`strandhead_edit::project_out_within`);
+    /// strands that satisfy all three are left as they are. Off leaves the decoder output
+    /// untouched.
     pub project_out: bool,
 }
 
@@ -203,7 +210,7 @@ impl Default for OptimiseStage {
 }
 impl Default for RefineStage {
     fn default() -> Self {
-        RefineStage { steps: 120, lr_per_segment: 0.02, tolerance: 0.1 }
+        RefineStage { steps: 120, lr_per_segment: 0.02, tolerance: 0.1, line_search: true }
     }
 }
 impl Default for LossWeights {

@@ -23,6 +23,7 @@
 pub mod checkpoint;
 pub mod colour;
 pub mod config;
+mod curvature;
 mod error;
 mod guidance;
 pub mod metrics;
@@ -32,10 +33,9 @@ mod run;
 pub use checkpoint::Checkpoint;
 pub use colour::{ColourModel, StrandColour};
 pub use config::Config;
+pub use curvature::{line_search_cur, LineSearch};
 pub use error::PipelineError;
 pub use guidance::GuidanceHook;
 pub use metrics::{Acceptance, Metrics};
 pub use progress::{Progress, Silent};
-pub use run::{
-    clamp_into_box, generate, project_out, FitSummary, Generated, Hooks, LossRecord, Report, Request, POINTS,
-};
+pub use run::{generate, FitSummary, Generated, Hooks, LossRecord, Report, Request, StageLosses, POINTS};

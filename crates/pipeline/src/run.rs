@@ -60,6 +60,13 @@ pub struct LossRecord {
     pub guidance: f64,
 }
 
+/// The loss terms on the guides right after one post-optimisation stage.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StageLosses {
+    pub stage: String,
+    pub losses: LossRecord,
+}
+
 /// How the hair initialisation (NST fit) went.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FitSummary {
@@ -96,6 +103,14 @@ pub struct Report {
     pub guidance: String,
     /// Points moved by the final projection out of the head / face volume.
     pub projected_points: usize,
+    /// The loss terms after each stage that changes the guides once the latent optimisation
+    /// is over ("decode", then "refine", "box", "project" where they ran), so a regression
+    /// in a term can be traced to the stage that caused it.
+    #[serde(default)]
+    pub stage_losses: Vec<StageLosses>,
+    /// What the final L_cur line search did (`None` when `refine.line_search` is off).
+    #[serde(default)]
+    pub curvature_search: Option<crate::curvature::LineSearch>,
     pub timings_s: BTreeMap<String, f64>,
     pub version: String,
 }
@@ -223,6 +238,8 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
             bbox: None,
             guidance: guidance_name,
             projected_points: 0,
+            stage_losses: Vec::new(),
+            curvature_search: None,
             timings_s: st.timings,
             version: env!("CARGO_PKG_VERSION").to_string(),
         };
@@ -415,6 +432,14 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
     }
     st.start("decode", 0);
     let mut final_strands = with_detail(decoder.decode(&map)?);
+    let mut stage_losses = Vec::new();
+    let mut record_stage = |name: &str, s: &StrandSet| {
+        let mut g = vec![Vec3::ZERO; s.num_points()];
+        let mut losses = losses.eval(s, &mut g);
+        losses.step = iters;
+        stage_losses.push(StageLosses { stage: name.to_string(), losses });
+    };
+    record_stage("decode", &final_strands);
     let mut projected = 0;
     let off_target = {
         let c = strandhead_geom::stats::c_mean(&final_strands) as f64;
@@ -434,14 +459,46 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
             bbox: losses.bbox,
         };
         projected += strandhead_edit::relax(&head, &mut final_strands, &uv, &all, &t);
+        record_stage("refine", &final_strands);
     }
-    if cfg.geometry.project_out {
-        // The box first (points a millimetre or so beyond it after the optimisation), then
-        // out of the head and face volume, which matter more if the two disagree.
-        if let Some(b) = &losses.bbox {
-            projected += clamp_into_box(&mut final_strands, b);
+    // The hard constraints the final guides get: L_colli's, L_face's margin and L_bbox's
+    // box, by a walk that keeps segment lengths and the directions of unpushed segments.
+    let clearance = strandhead_edit::Clearance {
+        head: cfg.geometry.collision_margin_m,
+        face: (!spec.hair.fringe).then_some(cfg.geometry.face_margin_m),
+        bbox: losses.bbox,
+    };
+    let project = |s: &mut StrandSet| -> usize {
+        if cfg.geometry.project_out {
+            strandhead_edit::project_out_within(&head, s, &clearance)
+        } else {
+            0
         }
-        projected += project_out(&head, &mut final_strands, !spec.hair.fringe);
+    };
+    if cfg.geometry.project_out {
+        projected += project(&mut final_strands);
+        record_stage("project", &final_strands);
+    }
+    let mut curvature_search = None;
+    if cfg.refine.line_search {
+        st.start("curvature", 0);
+        let total = |s: &StrandSet| {
+            let mut g = vec![Vec3::ZERO; s.num_points()];
+            losses.eval(s, &mut g).total
+        };
+        let keep_ori = |s: &StrandSet, g: &mut [Vec3]| {
+            strandhead_loss::l_ori(s, &losses.pairs, cfg.weights.ori, g);
+        };
+        curvature_search = Some(crate::curvature::line_search_cur(
+            &mut final_strands,
+            spec.hair.c_target as f64,
+            &keep_ori,
+            &|s| {
+                project(s);
+            },
+            &total,
+        ));
+        record_stage("curvature", &final_strands);
     }
     let mut g = vec![Vec3::ZERO; final_strands.num_points()];
     let mut final_record = losses.eval(&final_strands, &mut g);
@@ -483,88 +540,11 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
         bbox: bounds,
         guidance: guidance_name,
         projected_points: projected,
+        stage_losses,
+        curvature_search,
         timings_s: st.timings,
         version: env!("CARGO_PKG_VERSION").to_string(),
     };
     let nst = Nst { resolution: res, channels: codec.latent_dim(), map };
     Ok(Generated { spec, head, library, guides, dense: Some(dense), colours, nst: Some(nst), report })
-}
-
-/// Moves every non-root point outside `b` to the nearest point of the box (L_bbox's hard
-/// form); returns how many moved.
-pub fn clamp_into_box(strands: &mut StrandSet, b: &strandhead_loss::BBox) -> usize {
-    let offsets = strands.offsets().to_vec();
-    let pts = strands.points_mut();
-    let mut moved = 0;
-    for s in 0..offsets.len().saturating_sub(1) {
-        for p in &mut pts[(offsets[s] + 1).min(offsets[s + 1])..offsets[s + 1]] {
-            let c = p.clamp(b.min, b.max);
-            if c != *p {
-                *p = c;
-                moved += 1;
-            }
-        }
-    }
-    moved
-}
-
-/// Clearance the final projection leaves between hair and skin (metres): above the
-/// metric's −0.5 mm "inside" threshold with room for the SDF grid's interpolation error.
-pub const PROJECT_CLEARANCE_M: f32 = 0.0005;
-
-/// Pushes every non-root point that is inside the head (head SDF below the clearance) out
-/// along the SDF gradient, and with `avoid_face` every point inside the face volume out of
-/// it; pushes alternate with a light smoothing of the moved points' neighbourhoods so a
-/// strand bends instead of kinking, and the last round only pushes. Returns how many
-/// points moved. The decoder cannot represent a hard constraint; this is the last guard.
-pub fn project_out(head: &Head, strands: &mut StrandSet, avoid_face: bool) -> usize {
-    let mut moved = vec![false; strands.num_points()];
-    let offsets = strands.offsets().to_vec();
-    let pts = strands.points_mut();
-    // A few Newton steps along the SDF gradient to just past the clearance.
-    let push_out_of = |sdf: &strandhead_geom::sdf::SdfGrid, p: &mut Vec3| -> bool {
-        let mut any = false;
-        for _ in 0..4 {
-            let (v, g) = sdf.value_grad(*p);
-            if v >= PROJECT_CLEARANCE_M {
-                break;
-            }
-            let gl = g.length_squared();
-            if gl.is_nan() || gl <= 1e-12 {
-                break;
-            }
-            *p += g * ((PROJECT_CLEARANCE_M + 1e-4 - v) / gl);
-            any = true;
-        }
-        any
-    };
-    let push = |p: &mut Vec3| -> bool {
-        let head_moved = push_out_of(&head.sdf, p);
-        let face_moved = avoid_face && push_out_of(&head.face_sdf, p);
-        head_moved || face_moved
-    };
-    for round in 0..4 {
-        let mut hit = vec![false; pts.len()];
-        for s in 0..offsets.len() - 1 {
-            for j in offsets[s] + 1..offsets[s + 1] {
-                if push(&mut pts[j]) {
-                    hit[j] = true;
-                    moved[j] = true;
-                }
-            }
-        }
-        if round == 3 || !hit.iter().any(|h| *h) {
-            break;
-        }
-        // Smooth the pushed points' neighbourhoods (not the roots, not the tips' last point).
-        for s in 0..offsets.len() - 1 {
-            let (a, b) = (offsets[s], offsets[s + 1]);
-            for j in a + 1..b.saturating_sub(1) {
-                if hit[j - 1] || hit[j] || hit[j + 1] {
-                    pts[j] = 0.25 * pts[j - 1] + 0.5 * pts[j] + 0.25 * pts[j + 1];
-                }
-            }
-        }
-    }
-    moved.iter().filter(|m| **m).count()
 }

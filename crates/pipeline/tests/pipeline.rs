@@ -61,7 +61,7 @@ fn same_seed_same_bytes_and_resume_matches_an_uninterrupted_run() {
     )
     .unwrap();
     // Stages in order; every one timed.
-    assert_eq!(rec.0, ["spec", "head", "groom", "fit", "optimise", "decode", "dense", "colour"]);
+    assert_eq!(rec.0, ["spec", "head", "groom", "fit", "optimise", "decode", "curvature", "dense", "colour"]);
     for s in &rec.0 {
         assert!(a.report.timings_s.contains_key(s), "no timing for {s}");
     }
@@ -224,4 +224,27 @@ fn straight_hair_meets_the_curvature_target_without_collisions() {
         m0.c_mean,
         m.c_mean
     );
+}
+
+/// Flat-lying styles start from a library groom whose C_mean is already within 1e-4 of the
+/// target, so L_cur at the start is tiny and the latent steps leave it higher; the final
+/// line search must bring it below its starting value without raising any other term, and
+/// the projection must leave nothing inside the margins (L_colli, L_face, L_bbox all 0).
+#[test]
+fn slicked_back_ends_with_every_loss_lower() {
+    let assets = assets();
+    let prompt = "A handsome American man with slicked-back sandy blonde hair.";
+    let g =
+        generate(Request { prompt, seed: 0, config: small_config(), assets: &assets, codec: None }, Hooks::default())
+            .unwrap();
+    let (i, f) = (&g.report.losses_init, &g.report.losses_final);
+    assert!(g.report.acceptance.every_loss_lower, "init {i:?}\nfinal {f:?}\nstages {:?}", g.report.stage_losses);
+    assert!(f.cur < i.cur, "L_cur {} → {}", i.cur, f.cur);
+    assert_eq!((f.colli, f.face, f.bbox), (0.0, 0.0, 0.0));
+    let names: Vec<&str> = g.report.stage_losses.iter().map(|s| s.stage.as_str()).collect();
+    assert_eq!(names.first(), Some(&"decode"));
+    assert_eq!(names.last(), Some(&"curvature"));
+    assert_eq!(g.report.stage_losses.last().unwrap().losses.total, f.total);
+    let search = g.report.curvature_search.as_ref().expect("the line search ran");
+    assert!(search.after <= search.before, "{search:?}");
 }

@@ -141,6 +141,8 @@ pub(crate) fn write_folder(
         bbox: None,
         guidance: guidance.to_string(),
         projected_points,
+        stage_losses: Vec::new(),
+        curvature_search: None,
         timings_s: Default::default(),
         version: env!("CARGO_PKG_VERSION").to_string(),
     };
