@@ -1,6 +1,6 @@
 //! Times the solver on 3000 guides × 100 points grown on the real head, 24 fps, 4 substeps,
 //! gravity and a head shake; prints one JSON line (ms per frame, median of the frames).
-//! `cargo run --release -p strandhead-sim --example bench_sim [guides] [frames]`
+//! `cargo run --release -p strandhead-sim --example bench_sim [guides] [frames] [iterations]`
 use strandhead_hair::{grow_guides, GrowOptions};
 use strandhead_head::{Assets, Head};
 use strandhead_sim::{HeadMotion, SimParams, Simulator};
@@ -9,6 +9,9 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let guides: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(3000);
     let frames: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(24);
+    let defaults = SimParams::default();
+    let iterations: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(defaults.iterations);
+    let params = SimParams { iterations, ..defaults };
     let assets = Assets::locate_or_fetch(None).expect("head assets");
     let head = Head::build(&Default::default(), &assets).expect("head");
     let spec = strandhead_spec::parse_prompt("long wavy hair").unwrap();
@@ -16,8 +19,10 @@ fn main() {
     let lm = &head.landmarks;
     let pivot = 0.5 * (lm.ear_left + lm.ear_right) - glam::Vec3::Y * 0.02;
     let t = std::time::Instant::now();
-    let mut sim = Simulator::new(&g, &head.sdf, HeadMotion::shake(pivot), SimParams::default()).unwrap();
+    let mut sim = Simulator::new(&g, &head.sdf, HeadMotion::shake(pivot), params.clone()).unwrap();
     let setup_ms = t.elapsed().as_secs_f64() * 1e3;
+    let cpu0 = process_cpu_s();
+    let wall0 = std::time::Instant::now();
     let mut ms: Vec<f64> = (0..frames)
         .map(|_| {
             let t = std::time::Instant::now();
@@ -25,12 +30,32 @@ fn main() {
             t.elapsed().as_secs_f64() * 1e3
         })
         .collect();
+    let wall_ms = wall0.elapsed().as_secs_f64() * 1e3 / frames as f64;
+    let cpu_ms = cpu0.zip(process_cpu_s()).map(|(a, b)| (b - a) * 1e3 / frames as f64);
     ms.sort_by(f64::total_cmp);
     println!(
-        "{{\"guides\":{guides},\"points\":{},\"substeps\":4,\"fps\":24,\"setup_ms\":{setup_ms:.1},\"median_ms_per_frame\":{:.2},\"max_ms_per_frame\":{:.2},\"threads\":{}}}",
+        "{{\"guides\":{guides},\"points\":{},\"substeps\":{},\"iterations\":{},\"fps\":{},\"setup_ms\":{setup_ms:.1},\"median_ms_per_frame\":{:.2},\"max_ms_per_frame\":{:.2},\"mean_ms_per_frame\":{wall_ms:.2},\"cpu_ms_per_frame\":{},\"threads\":{}}}",
         g.num_points(),
+        params.substeps,
+        params.iterations,
+        params.fps,
         ms[ms.len() / 2],
         ms[ms.len() - 1],
+        cpu_ms.map_or("null".to_string(), |c| format!("{c:.1}")),
         rayon::current_num_threads()
     );
+}
+
+/// User + system CPU time of this process so far (all threads), from /proc (Linux);
+/// `None` elsewhere. The CPU time per frame is what a frame costs independent of how
+/// busy a shared machine is: on an idle machine with T threads, wall ≈ CPU / T.
+fn process_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which is in parentheses and may contain spaces).
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    // Linux reports these in clock ticks of USER_HZ, 100 on every mainstream platform.
+    Some((utime + stime) / 100.0)
 }

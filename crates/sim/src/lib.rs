@@ -54,6 +54,7 @@
 //! ```
 
 mod error;
+mod kernel;
 pub mod motion;
 pub mod rod;
 pub mod skin;

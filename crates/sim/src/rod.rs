@@ -5,6 +5,7 @@
 //! `rest_len[j]`); point 0 is the root and owns nothing. Frames (used by the skinning)
 //! are unit quaternions whose local +x axis is the direction of the segment they belong to.
 
+use crate::kernel::{substep_group, Group, GroupState, Scratch, SdfSkip, StepCtx, LANES, V3L};
 use crate::motion::{HeadMotion, Pose};
 use crate::SimError;
 use glam::{Mat3, Quat, Vec3};
@@ -141,49 +142,25 @@ pub struct Energy {
     pub gravitational: f64,
 }
 
-/// Immutable per-strand data, borrowed by the per-strand kernels.
-struct RestView<'a> {
-    rest: &'a [Vec3],
-    rest_len: &'a [f32],
-    global_k: &'a [f32],
-    min_sdf: &'a [f32],
-}
-
-/// Per-substep world quantities shared by every strand.
-struct StepCtx<'a> {
-    pose: Pose,
-    /// The pose at the start of the substep (for friction against the moving head).
-    prev_pose: Pose,
-    friction: f32,
-    /// World-space gravity pre-load (zero when not compensating).
-    preload: Vec3,
-    rot: Mat3,
-    inv_rot: Mat3,
-    gravity: Vec3,
-    wind: Vec3,
-    drag: f32,
-    decay: f32,
-    bend: f32,
-    iterations: usize,
-    dt: f32,
-    sdf: &'a SdfGrid,
-}
-
 /// The guide-strand simulator. Positions are world coordinates; the groom, the head SDF
 /// and [`HeadMotion`] poses are in the head's rest frame.
 pub struct Simulator {
     params: SimParams,
     sdf: SdfGrid,
+    /// Safe radii for the collision early-out; `None` turns it off.
+    sdf_skip: Option<SdfSkip>,
     motion: HeadMotion,
     offsets: Vec<usize>,
     rest: Vec<Vec3>,
-    rest_len: Vec<f32>,
-    global_k: Vec<f32>,
-    min_sdf: Vec<f32>,
     mass: Vec<f32>,
     root_frame: Vec<Quat>,
+    /// Strands in groups of [`LANES`] (consecutive strands), for the kernel.
+    groups: Vec<Group>,
     /// Head-frame body force balancing gravity at rest (see `compensate`).
     preload_head: Vec3,
+    /// The kernel's state, one per group.
+    state: Vec<GroupState>,
+    /// Positions and velocities strand after strand (copied out of `state` every frame).
     x: Vec<Vec3>,
     v: Vec<Vec3>,
     substep: u64,
@@ -301,12 +278,15 @@ impl Simulator {
         let mut global_k = vec![0f32; n];
         let mut min_sdf = vec![0f32; n];
         let mut mass = vec![0f32; n];
+        let mut rest_seg = vec![Vec3::ZERO; n];
         let mut root_frame = Vec::with_capacity(offsets.len() - 1);
+        let mut root_end = Vec::with_capacity(offsets.len() - 1);
         for s in 0..offsets.len() - 1 {
             let r = offsets[s]..offsets[s + 1];
             let st = &pts[r.clone()];
             let rf = root_frame_of(st);
             root_frame.push(rf);
+            let mut end = 1;
             let total: f32 = rest_len[r.clone()].iter().sum();
             let mut arc = 0.0f32;
             for j in 1..st.len() {
@@ -314,34 +294,66 @@ impl Simulator {
                 arc += rest_len[i];
                 let u = if total > 0.0 && params.root_range > 0.0 { arc / (params.root_range * total) } else { 1.0 };
                 global_k[i] = params.root_stiffness * (1.0 - u).max(0.0).powi(2);
+                if global_k[i] > 0.0 {
+                    end = j + 1;
+                }
+                rest_seg[i] = st[j] - st[j - 1];
                 let d0 = head_sdf.value(st[j]);
                 min_sdf[i] = d0.clamp(0.0, params.collision_margin);
                 mass[i] += 0.5 * rest_len[i];
                 mass[i - 1] += 0.5 * rest_len[i];
             }
+            root_end.push(end);
         }
-        let rest_pts = pts;
+        let groups = build_groups(&offsets, &pts, &rest_seg, &rest_len, &global_k, &min_sdf, &root_end);
         let start = motion.pose(0.0);
-        let x: Vec<Vec3> = rest_pts.iter().map(|p| start.apply(*p)).collect();
         let mut sim = Simulator {
+            state: Vec::new(),
+            x: pts.iter().map(|p| start.apply(*p)).collect(),
             v: vec![Vec3::ZERO; n],
-            x,
             params,
             sdf: head_sdf.clone(),
+            sdf_skip: SdfSkip::new(head_sdf),
             motion,
             offsets,
-            rest: rest_pts,
-            rest_len,
-            global_k,
-            min_sdf,
+            rest: pts,
             mass,
             root_frame,
+            groups,
             preload_head: Vec3::ZERO,
             substep: 0,
             settle,
         };
+        sim.state = sim.initial_state(start);
         sim.compensate(start);
         Ok(sim)
+    }
+
+    /// The groom at `pose`, at rest, with an empty SDF query cache (safe radius 0: the
+    /// first collision test of every point queries the grid).
+    fn initial_state(&self, pose: Pose) -> Vec<GroupState> {
+        self.groups
+            .iter()
+            .map(|g| {
+                let x: Vec<V3L> = g
+                    .rest
+                    .iter()
+                    .map(|p| {
+                        let mut w = V3L::default();
+                        for l in 0..LANES {
+                            w.set_lane(l, pose.apply(p.lane(l)));
+                        }
+                        w
+                    })
+                    .collect();
+                GroupState {
+                    v: vec![V3L::default(); x.len()],
+                    x,
+                    sdf_q: g.rest.clone(),
+                    sdf_r: vec![[0.0; LANES]; g.rest.len()],
+                }
+            })
+            .collect()
     }
 
     /// Gravity pre-compensation. The groom is the shape of the hair *under gravity*, so at
@@ -354,10 +366,11 @@ impl Simulator {
     fn compensate(&mut self, start: Pose) {
         let g_head = start.rotation.conjugate() * self.params.gravity;
         let probe = |sim: &Simulator| -> f32 {
+            let mut st = sim.initial_state(Pose::IDENTITY);
             let mut x = sim.rest.clone();
             let mut v = vec![Vec3::ZERO; x.len()];
             let ctx = sim.ctx(Pose::IDENTITY, Pose::IDENTITY, g_head, Vec3::ZERO);
-            sim.substep_all(&mut x, &mut v, &ctx);
+            sim.advance(&mut st, &mut x, &mut v, std::slice::from_ref(&ctx));
             x.iter().zip(&sim.rest).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max)
         };
         self.preload_head = Vec3::ZERO;
@@ -375,10 +388,9 @@ impl Simulator {
             pose,
             prev_pose,
             friction: p.friction,
-            preload: pose.rotation * self.preload_head,
+            force: gravity + pose.rotation * self.preload_head,
             rot,
             inv_rot: rot.transpose(),
-            gravity,
             wind,
             drag: p.drag,
             decay: (-p.damping * p.dt()).exp(),
@@ -386,50 +398,61 @@ impl Simulator {
             iterations: p.iterations,
             dt: p.dt(),
             sdf: &self.sdf,
+            skip: self.sdf_skip.as_ref(),
         }
     }
 
-    fn view(&self, s: usize) -> RestView<'_> {
-        let r = self.offsets[s]..self.offsets[s + 1];
-        RestView {
-            rest: &self.rest[r.clone()],
-            rest_len: &self.rest_len[r.clone()],
-            global_k: &self.global_k[r.clone()],
-            min_sdf: &self.min_sdf[r],
-        }
-    }
-
-    /// One substep of every strand (strands are independent, so the result does not
-    /// depend on how rayon schedules them).
-    fn substep_all(&self, x: &mut [Vec3], v: &mut [Vec3], ctx: &StepCtx) {
-        let mut xs: Vec<(usize, &mut [Vec3], &mut [Vec3])> = Vec::with_capacity(self.offsets.len() - 1);
-        let (mut xr, mut vr) = (x, v);
-        for s in 0..self.offsets.len() - 1 {
-            let len = self.offsets[s + 1] - self.offsets[s];
-            let (xa, xb) = std::mem::take(&mut xr).split_at_mut(len);
-            let (va, vb) = std::mem::take(&mut vr).split_at_mut(len);
-            xs.push((s, xa, va));
-            xr = xb;
-            vr = vb;
-        }
-        xs.par_iter_mut().with_min_len(16).for_each_init(Vec::new, |old, (s, xa, va)| {
-            substep_strand(&self.view(*s), xa, va, ctx, old);
+    /// Runs the substeps `ctxs` on every group, then copies positions and velocities out
+    /// to `x` and `v` (strand after strand). Each group runs all substeps in one go (its
+    /// data stays in cache); groups are independent, so the result does not depend on how
+    /// rayon spreads them over threads: bit-identical for any thread count.
+    fn advance(&self, st: &mut [GroupState], x: &mut [Vec3], v: &mut [Vec3], ctxs: &[StepCtx]) {
+        let ns = self.offsets.len() - 1;
+        // Each group's strands are consecutive, so its points are one range of x and v.
+        let bounds: Vec<usize> = (0..=self.groups.len()).map(|gi| self.offsets[(gi * LANES).min(ns)]).collect();
+        let xs = split_at_bounds(x, &bounds);
+        let vs = split_at_bounds(v, &bounds);
+        let work: Vec<_> = st.iter_mut().zip(xs.into_iter().zip(vs)).enumerate().collect();
+        work.into_par_iter().for_each_init(Scratch::default, |scratch, (gi, (gs, (xo, vo)))| {
+            let g = &self.groups[gi];
+            for ctx in ctxs {
+                substep_group(g, gs, ctx, scratch);
+            }
+            let mut at = 0;
+            for l in 0..LANES {
+                for j in 0..g.len[l] {
+                    xo[at] = gs.x[j].lane(l);
+                    vo[at] = gs.v[j].lane(l);
+                    at += 1;
+                }
+            }
         });
     }
 
     /// Advances one output frame (`substeps` substeps of `1 / (fps · substeps)` s).
     pub fn step_frame(&mut self) {
-        for _ in 0..self.params.substeps {
-            self.substep += 1;
-            let t = self.substep as f32 * self.params.dt();
-            let prev_pose = self.motion.pose(t - self.params.dt());
-            let pose = self.motion.pose(t);
-            let (mut x, mut v) = (std::mem::take(&mut self.x), std::mem::take(&mut self.v));
-            let ctx = self.ctx(prev_pose, pose, self.params.gravity, self.params.wind);
-            self.substep_all(&mut x, &mut v, &ctx);
-            self.x = x;
-            self.v = v;
-        }
+        let dt = self.params.dt();
+        let first = self.substep;
+        let mut st = std::mem::take(&mut self.state);
+        let (mut x, mut v) = (std::mem::take(&mut self.x), std::mem::take(&mut self.v));
+        let ctxs: Vec<StepCtx> = (1..=self.params.substeps as u64)
+            .map(|k| {
+                let t = (first + k) as f32 * dt;
+                self.ctx(self.motion.pose(t - dt), self.motion.pose(t), self.params.gravity, self.params.wind)
+            })
+            .collect();
+        self.advance(&mut st, &mut x, &mut v, &ctxs);
+        drop(ctxs);
+        (self.state, self.x, self.v) = (st, x, v);
+        self.substep += self.params.substeps as u64;
+    }
+
+    /// Turns the SDF query early-out off or on (on by default). The early-out skips a
+    /// grid look-up when the last one, and how far the point has moved since, prove the
+    /// point is outside the collision margin; it never changes a result (a test checks
+    /// the frames are bit-identical), so this switch exists for that test and for timing.
+    pub fn set_sdf_early_out(&mut self, on: bool) {
+        self.sdf_skip = if on { SdfSkip::new(&self.sdf) } else { None };
     }
 
     /// Simulated time (seconds).
@@ -491,10 +514,11 @@ impl Simulator {
         let pose = self.pose();
         let g = self.params.gravity;
         let mut e = Energy::default();
-        for i in 0..self.x.len() {
+        let (x, v) = (&self.x, &self.v);
+        for i in 0..x.len() {
             let m = self.mass[i] as f64;
-            e.kinetic += 0.5 * m * self.v[i].length_squared() as f64;
-            e.gravitational += m * (-g).dot(self.x[i] - pose.apply(self.rest[i])) as f64;
+            e.kinetic += 0.5 * m * v[i].length_squared() as f64;
+            e.gravitational += m * (-g).dot(x[i] - pose.apply(self.rest[i])) as f64;
         }
         e
     }
@@ -510,130 +534,65 @@ impl Simulator {
     }
 }
 
-/// One substep of one strand. `old` is scratch space.
-fn substep_strand(r: &RestView, x: &mut [Vec3], v: &mut [Vec3], c: &StepCtx, old: &mut Vec<Vec3>) {
-    let n = x.len();
-    if n == 0 {
-        return;
+/// Splits `data` at the ascending indices `bounds` (first 0, last `data.len()`).
+fn split_at_bounds<'a, T>(mut data: &'a mut [T], bounds: &[usize]) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(bounds.len().saturating_sub(1));
+    for w in bounds.windows(2) {
+        let (a, b) = std::mem::take(&mut data).split_at_mut(w[1] - w[0]);
+        out.push(a);
+        data = b;
     }
-    let dt = c.dt;
-    old.clear();
-    old.extend_from_slice(x);
-    let to_world = |p: Vec3| c.rot * p + c.pose.translation;
-    x[0] = to_world(r.rest[0]);
-    // Predict: gravity, drag against the wind (perpendicular to the strand), inertia.
-    for j in 1..n {
-        let t = (x[j] - x[j - 1]).normalize_or_zero();
-        let rel = c.wind - v[j];
-        let perp = rel - t * rel.dot(t);
-        v[j] += (c.gravity + c.preload + c.drag * perp) * dt;
-        x[j] += v[j] * dt;
-    }
-    for _ in 0..c.iterations {
-        // Rest shape near the root, carried rigidly by the head.
-        for j in 1..n {
-            let k = r.global_k[j];
-            if k > 0.0 {
-                x[j] += (to_world(r.rest[j]) - x[j]) * k;
-            }
-        }
-        // Bend and twist: each segment toward its rest vector in the frame of the segment
-        // before it (frames parallel-transported from the head-fixed root frame). Both
-        // ends move (equal masses; the root never), so the correction exerts no net
-        // force on the pair: moving only the child made the chain gain energy.
-        for j in 1..n {
-            let goal = x[j - 1] + c.rot * (r.rest[j] - r.rest[j - 1]);
-            let d = (goal - x[j]) * c.bend;
-            if j == 1 {
-                x[1] += d;
-            } else {
-                x[j] += 0.5 * d;
-                x[j - 1] -= 0.5 * d;
-            }
-        }
-        // Stretch, Gauss–Seidel from the root.
-        for j in 1..n {
-            let d = x[j] - x[j - 1];
-            let l = d.length();
-            if l > 1e-12 {
-                let corr = d * ((l - r.rest_len[j]) / l);
-                if j == 1 {
-                    x[1] -= corr;
-                } else {
-                    x[j - 1] += 0.5 * corr;
-                    x[j] -= 0.5 * corr;
-                }
-            }
-        }
-        for j in 1..n {
-            collide_point(r, x, j, c, old[j]);
-        }
-    }
-    // Exact inextensibility (follow the leader) fused with the last collision passes
-    // (twice: a deep push in the first pass is mostly resolved by the second).
-    for j in (1..n).chain(1..n) {
-        let d = x[j] - x[j - 1];
-        let l = d.length();
-        x[j] =
-            if l > 1e-12 { x[j - 1] + d * (r.rest_len[j] / l) } else { x[j - 1] + c.rot * (r.rest[j] - r.rest[j - 1]) };
-        // Collision. The moving head can sweep several mm into the hair per substep;
-        // a plain push along the normal would stretch the segment, so a pushed point is
-        // put on the circle where the sphere of its rest length about the previous
-        // point meets the pushed-to tangent plane (exact for a flat surface), and the
-        // push is repeated for the curvature that is left.
-        if let Some(nrm) = collide_point(r, x, j, c, old[j]) {
-            let p = x[j];
-            let cprev = x[j - 1];
-            let len = r.rest_len[j];
-            let h = nrm.dot(cprev - p);
-            if len > h.abs() {
-                let centre = cprev - nrm * h;
-                let u = (p - centre).normalize_or_zero();
-                if u != Vec3::ZERO {
-                    x[j] = centre + u * (len * len - h * h).sqrt();
-                }
-            } else {
-                x[j] = cprev + (p - cprev).normalize_or_zero() * len;
-            }
-            for _ in 0..3 {
-                if collide_point(r, x, j, c, old[j]).is_none() {
-                    break;
-                }
-            }
-        }
-    }
-    for j in 0..n {
-        v[j] = (x[j] - old[j]) * (c.decay / dt);
-    }
+    out
 }
 
-/// Pushes point `j` out of the head along the SDF gradient (queried in the head frame);
-/// returns the world-space unit normal it was pushed along, if it was.
-#[inline]
-fn collide_point(r: &RestView, x: &mut [Vec3], j: usize, c: &StepCtx, old: Vec3) -> Option<Vec3> {
-    let q = c.inv_rot * (x[j] - c.pose.translation);
-    let (d, g) = c.sdf.value_grad(q);
-    let m = r.min_sdf[j];
-    if d < m {
-        let gl = g.length();
-        if gl > 1e-6 {
-            let n = c.rot * (g / gl);
-            let push = m - d + 1e-5;
-            // 10 µm beyond the margin so trilinear curvature cannot leave it just inside.
-            x[j] += n * push;
-            // Friction: the slip relative to the head surface since the substep began
-            // (where the head would have carried the old position) is cancelled up to
-            // friction × push (static), else reduced by that much (kinetic).
-            if c.friction > 0.0 {
-                let carried = c.pose.apply(c.prev_pose.inverse_apply(old));
-                let slip = x[j] - carried;
-                let tangential = slip - n * slip.dot(n);
-                let tl = tangential.length();
-                let limit = c.friction * push;
-                x[j] -= if tl <= limit { tangential } else { tangential * (limit / tl) };
+/// Packs consecutive strands into groups of [`LANES`] for the kernel (see
+/// [`crate::kernel`]); per-point arrays are indexed like the strand set's points.
+fn build_groups(
+    offsets: &[usize],
+    pts: &[Vec3],
+    rest_seg: &[Vec3],
+    rest_len: &[f32],
+    global_k: &[f32],
+    min_sdf: &[f32],
+    root_end: &[usize],
+) -> Vec<Group> {
+    let ns = offsets.len() - 1;
+    (0..ns.div_ceil(LANES))
+        .map(|gi| {
+            let strands = gi * LANES..((gi + 1) * LANES).min(ns);
+            let mut g = Group::default();
+            for (l, s) in strands.clone().enumerate() {
+                g.len[l] = offsets[s + 1] - offsets[s];
             }
-            return Some(n);
-        }
-    }
-    None
+            let n = g.len.iter().copied().max().unwrap_or(0);
+            g.root_end = strands.clone().map(|s| root_end[s]).max().unwrap_or(1).min(n.max(1));
+            g.rest = vec![V3L::default(); n];
+            g.rest_seg = vec![V3L::default(); n];
+            g.rest_len = vec![[0.0; LANES]; n];
+            g.global_k = vec![[0.0; LANES]; n];
+            g.min_sdf = vec![[0.0; LANES]; n];
+            g.active = vec![[0.0; LANES]; n];
+            for (l, s) in strands.enumerate() {
+                let o = offsets[s];
+                let len = g.len[l];
+                for j in 0..n {
+                    // Padding sits on the strand's last point (or the origin for an empty
+                    // lane) and never moves.
+                    let i = o + j.min(len.max(1) - 1);
+                    if len == 0 {
+                        continue;
+                    }
+                    g.rest[j].set_lane(l, pts[i]);
+                    if j > 0 && j < len {
+                        g.rest_seg[j].set_lane(l, rest_seg[i]);
+                        g.rest_len[j][l] = rest_len[i];
+                        g.global_k[j][l] = global_k[i];
+                        g.min_sdf[j][l] = min_sdf[i];
+                        g.active[j][l] = 1.0;
+                    }
+                }
+            }
+            g
+        })
+        .collect()
 }

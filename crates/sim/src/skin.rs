@@ -179,10 +179,20 @@ impl Skinning {
                 }
                 if let Some(sdf) = sdf {
                     if j > 0 {
-                        let q = pose.inverse_apply(acc);
-                        let (d, g) = sdf.value_grad(q);
-                        if d < 0.0 && g.length_squared() > 1e-12 {
-                            acc += pose.rotation * (g.normalize() * (-d + 1e-5));
+                        // Pushed along the gradient, repeated for the field's curvature
+                        // (one push left points up to 2 mm inside after a shake).
+                        let mut q = pose.inverse_apply(acc);
+                        let mut moved = false;
+                        for _ in 0..8 {
+                            let (d, g) = sdf.value_grad(q);
+                            if d >= 0.0 || g.length_squared() <= 1e-12 {
+                                break;
+                            }
+                            q += g.normalize() * (-d + 1e-4);
+                            moved = true;
+                        }
+                        if moved {
+                            acc = pose.apply(q);
                         }
                     }
                 }
