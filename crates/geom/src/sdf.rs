@@ -333,8 +333,10 @@ fn lerp(a: f32, b: f32, t: f32) -> f32 {
     a + (b - a) * t
 }
 
-/// Corners ordered (x, y, z) bits: c[ix + 2 iy + 4 iz].
-fn trilinear(c: &[f32; 8], tx: f32, ty: f32, tz: f32) -> f32 {
+/// Trilinear interpolation of a cell's corner values at fractions `tx, ty, tz` (0..1)
+/// along x, y, z; corners ordered by (x, y, z) bits: `c[ix + 2 iy + 4 iz]`. The lookup of
+/// [`SdfGrid`] and its builders share it.
+pub fn trilinear(c: &[f32; 8], tx: f32, ty: f32, tz: f32) -> f32 {
     lerp(lerp(lerp(c[0], c[1], tx), lerp(c[2], c[3], tx), ty), lerp(lerp(c[4], c[5], tx), lerp(c[6], c[7], tx), ty), tz)
 }
 

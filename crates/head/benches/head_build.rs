@@ -13,7 +13,7 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("build_sdf128", |b| b.iter(|| Head::build(&spec, &assets).unwrap()));
     g.bench_function("build_sdf32", |b| {
-        b.iter(|| Head::build_with(&spec, &assets, &BuildOptions { sdf_resolution: 32 }).unwrap())
+        b.iter(|| Head::build_with(&spec, &assets, &BuildOptions::with_sdf_resolution(32)).unwrap())
     });
     g.finish();
 }

@@ -36,11 +36,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let old = args.iter().any(|a| a == "--old");
     let assets = Assets::locate_or_fetch(None)?;
     let spec = strandhead_spec::parse_prompt(&prompt)?.head;
-    let head = Head::build_with(&spec, &assets, &BuildOptions { sdf_resolution: 8 })?;
-    for (name, mesh, margin) in [("head", &head.mesh, 0.05), ("face volume", &head.face_volume, 0.03)] {
+    let head = Head::build_with(&spec, &assets, &BuildOptions::with_sdf_resolution(8))?;
+    let head_opts = sdf_grid::GridOptions { band_cells, propagate, ..strandhead_head::head_grid_options(res) };
+    let face_res: usize = args.get(5).and_then(|s| s.parse().ok()).unwrap_or(strandhead_head::FACE_SDF_RESOLUTION);
+    let face_opts = sdf_grid::GridOptions { band_cells, propagate, ..strandhead_head::face_grid_options(face_res) };
+    for (name, mesh, opts) in [("head", &head.mesh, head_opts), ("face volume", &head.face_volume, face_opts)] {
+        let margin = opts.margin;
         let exact = MeshSdf::new(mesh);
         let t = Instant::now();
-        let g = sdf_grid::from_mesh(mesh, &sdf_grid::GridOptions { resolution: res, margin, band_cells, propagate })?;
+        let g = sdf_grid::from_mesh(mesh, &opts)?;
         let dt = t.elapsed().as_secs_f64();
         println!(
             "{name}: {:?} nodes, cell {:.2} mm, band {:.2} mm, built in {:.3} s",
@@ -49,6 +53,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             1e3 * g.exact_band,
             dt
         );
+        if args.iter().any(|a| a == "--no-errors") {
+            continue;
+        }
         for band in [(-0.02, 0.02), (0.0, 0.02), (0.02, 0.05)] {
             let (mean, p99, max) = errors(mesh, &g, &exact, band);
             println!("  offsets {:+.3}..{:+.3} m: mean {mean:.3} mm, p99 {p99:.3} mm, max {max:.3} mm", band.0, band.1);

@@ -51,8 +51,11 @@ use strandhead_spec::head_words::HeadSpec;
 /// little above the base of the neck (MakeHuman's neck joint is at 5.89 dm), so the
 /// head keeps a neck for long hair to rest against.
 pub const NECK_CUT_DM: f32 = 5.95;
-/// Nodes along the longest axis of the SDF grids.
+/// Nodes along the longest axis of the head SDF grid.
 pub const SDF_RESOLUTION: usize = 128;
+/// Nodes along the longest axis of the face-volume SDF grid (its box is smaller: 1.75 mm
+/// cells at 128).
+pub const FACE_SDF_RESOLUTION: usize = 128;
 /// Margin of the head SDF grid around the head's box (m).
 pub const SDF_MARGIN: f32 = 0.05;
 /// How far in front of the face's most forward point the face volume reaches (m).
@@ -209,28 +212,46 @@ pub fn skin_color(spec: &HeadSpec) -> [f32; 3] {
     out
 }
 
-/// Grid options of the head SDF: 5 cm margin, exact band of two cells, closest-triangle
-/// propagation to 3 cm (hair layers and collision pushes stay within about 2.5 cm).
+/// Grid options of the head SDF: 5 cm margin, full-resolution distances to 2 cm from the
+/// surface (hair layers and collision pushes stay within about 2.5 cm).
 pub fn head_grid_options(resolution: usize) -> sdf_grid::GridOptions {
-    sdf_grid::GridOptions { resolution, margin: SDF_MARGIN, band_cells: 2.0, propagate: 0.03 }
+    sdf_grid::GridOptions { resolution, margin: SDF_MARGIN, band_cells: sdf_grid::DEFAULT_BAND_CELLS, propagate: 0.02 }
 }
 
-/// Grid options of the face-volume SDF: 3 cm margin, propagation to 1.5 cm (the face push
-/// only needs the distance a few millimetres out).
+/// Margin of the face-volume SDF grid around the face volume's box (m).
+pub const FACE_SDF_MARGIN: f32 = 0.03;
+
+/// Grid options of the face-volume SDF: 3 cm margin, full-resolution distances to 1.5 cm
+/// (the face push only needs the distance a few millimetres out).
 pub fn face_grid_options(resolution: usize) -> sdf_grid::GridOptions {
-    sdf_grid::GridOptions { resolution, margin: 0.03, band_cells: 2.0, propagate: 0.015 }
+    sdf_grid::GridOptions {
+        resolution,
+        margin: FACE_SDF_MARGIN,
+        band_cells: sdf_grid::DEFAULT_BAND_CELLS,
+        propagate: 0.015,
+    }
 }
 
 /// Knobs of [`Head::build_with`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BuildOptions {
-    /// Nodes along the longest axis of the head and face-volume SDF grids.
+    /// Nodes along the longest axis of the head SDF grid.
     pub sdf_resolution: usize,
+    /// Nodes along the longest axis of the face-volume SDF grid.
+    pub face_sdf_resolution: usize,
+}
+
+impl BuildOptions {
+    /// Both grids with `resolution` nodes along their longest axes (coarse grids for
+    /// previews and tests that do not need millimetre accuracy).
+    pub fn with_sdf_resolution(resolution: usize) -> BuildOptions {
+        BuildOptions { sdf_resolution: resolution, face_sdf_resolution: resolution }
+    }
 }
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { sdf_resolution: SDF_RESOLUTION }
+        BuildOptions { sdf_resolution: SDF_RESOLUTION, face_sdf_resolution: FACE_SDF_RESOLUTION }
     }
 }
 
@@ -440,7 +461,7 @@ fn assemble(parts: Parts, opts: &BuildOptions, lap: &dyn Fn(&str)) -> Result<Hea
     let exact_sdf = MeshSdf::try_new(&mesh).map_err(|e| HeadError::Mesh(e.to_string()))?;
     let (sdf, face_sdf) = rayon::join(
         || sdf_grid::from_mesh(&mesh, &head_grid_options(opts.sdf_resolution)),
-        || sdf_grid::from_mesh(&face_volume, &face_grid_options(opts.sdf_resolution)),
+        || sdf_grid::from_mesh(&face_volume, &face_grid_options(opts.face_sdf_resolution)),
     );
     let sdf = sdf.map_err(|e| HeadError::Mesh(format!("head SDF grid: {e}")))?;
     let face_sdf = face_sdf.map_err(|e| HeadError::Mesh(format!("face-volume SDF grid: {e}")))?;

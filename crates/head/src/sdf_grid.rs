@@ -1,40 +1,40 @@
-//! Fast construction of the head's [`SdfGrid`]s: an exact narrow band rasterised from the
-//! triangles, then closest-triangle propagation outward, layer by layer.
+//! Fast construction of the head's [`SdfGrid`]s, coarse to fine: exact BVH distances on a
+//! coarse lattice, then levels that halve the cell until the grid's, each refining only
+//! the cells that need it.
 //!
-//! 1. **Band.** Every triangle visits the grid nodes in its bounding box grown by the band
-//!    width `w` and keeps, per node, the nearest triangle (ties to the lower index, so the
-//!    result does not depend on the order of the work). A node whose true distance is at most
-//!    `w` lies in the grown box of its nearest triangle, so every node within `w` of the
-//!    surface gets its exact distance. Its sign comes from the angle-weighted pseudo-normal of
-//!    the closest feature (face, edge or vertex; Bærentzen & Aanæs), exact for a closed,
-//!    consistently wound mesh.
-//! 2. **Propagation.** The other nodes are reached in breadth-first layers over the 26-node
-//!    neighbourhood. A node tests the nearest triangles of its already finished neighbours
-//!    and keeps the closest (the closest-feature propagation of fast sweeping, done once in
-//!    distance order instead of in repeated sweeps). This is exact whenever the node's nearest
-//!    triangle is also nearest to one of its neighbours, which fails only near the medial
-//!    axis; the value is always the distance to a real triangle, never below the true one.
-//! 3. **Sign off the band.** With `w ≥ √3 · cell`, a node outside the band is farther from the
-//!    surface than the longest neighbour step, so the step cannot cross the surface: it takes
-//!    the sign of the neighbour it was reached from.
+//! 1. **Coarsest level** (cell ≤ [`COARSEST_CELL`]): the exact distance (parry3d BVH) and
+//!    nearest triangle of every node.
+//! 2. **Each halving.** A parent cell is refined when all its corners hold a nearest
+//!    triangle and a point in it may lie within the reach (`GridOptions::propagate`) of the
+//!    surface (every corner is then within the reach plus the cell diagonal); at the last
+//!    halving it must also be a crease: corner gradients differing by more than
+//!    `SMOOTH_TOL` (a fold, the lips, the medial axis). Elsewhere new nodes are trilinear
+//!    in the parent (the distance is smooth there: off by about cell · tol / 8).
+//!    In refined cells, the nodes within the exact band (`band_cells` of this level's
+//!    cells) get their nearest triangle by rasterising every triangle over its box grown
+//!    by the band (ties to the lower index), signed by the angle-weighted pseudo-normal of
+//!    the closest feature (Bærentzen & Aanæs; exact for a closed, consistently wound mesh).
+//!    Other new nodes test the parent corners' triangles and walk the mesh from the best
+//!    (across the edge, around the vertex the closest point lies on) while it gets closer;
+//!    off the band (band ≥ √3 cells) a node is farther from the surface than from its
+//!    nearest parent node, so it takes that node's sign.
 //!
-//! Layers are computed in parallel (each reads only finished layers), and the band is
-//! rasterised in parallel z-slabs, so the result is the same on any number of threads.
+//! Every level is computed in parallel z-planes that read only the level above, and the
+//! band in parallel z-slabs, so the result is the same on any number of threads.
 
 use glam::Vec3;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU8, Ordering};
-use strandhead_geom::sdf::{SdfError, SdfGrid};
+use strandhead_geom::sdf::{trilinear, SdfError, SdfGrid};
 use strandhead_geom::TriMesh;
 
-/// Default exact band, in grid cells (at least √3 ≈ 1.73 for the sign argument).
-pub const DEFAULT_BAND_CELLS: f32 = 2.0;
+/// Default exact band of the coarser levels, in their cells.
+pub const DEFAULT_BAND_CELLS: f32 = 1.8;
+
+/// Smallest exact band, in cells (√3 ≈ 1.73 for the sign argument in the module notes).
+const BAND_MIN_CELLS: f32 = 1.75;
 
 /// "No triangle".
 const NONE: u32 = u32::MAX;
-
-/// Most refinement passes after the propagation (each moves a correction one node).
-const REFINE_PASSES: usize = 8;
 
 /// Most nodes a grid may have (about 1 GB of build state beyond this).
 const MAX_NODES: usize = 64 << 20;
@@ -237,8 +237,10 @@ impl Triangles {
         closest_on_triangle(p, &self.corners[t as usize]).0.distance(p)
     }
 
-    /// Signed distance to triangle `t`, the sign from its closest feature's pseudo-normal.
-    fn signed_distance(&self, p: Vec3, t: u32) -> f32 {
+    /// Signed distance to triangle `t` (sign from its closest feature's pseudo-normal) and
+    /// the gradient of that distance: the unit direction from the closest point, or the
+    /// feature's normal on the surface itself.
+    fn signed_with_gradient(&self, p: Vec3, t: u32) -> (f32, Vec3) {
         let ti = t as usize;
         let (q, feature) = closest_on_triangle(p, &self.corners[ti]);
         let n = match feature {
@@ -247,10 +249,19 @@ impl Triangles {
             Feature::Vertex(k) => self.vertex_normal[self.vertex[ti][k as usize] as usize],
         };
         let d = q.distance(p);
-        if (p - q).dot(n) < 0.0 {
-            -d
+        let sign = if (p - q).dot(n) < 0.0 { -1.0 } else { 1.0 };
+        let g = if d > 1e-9 { (p - q) * (sign / d) } else { n.normalize_or_zero() };
+        (sign * d, g)
+    }
+
+    /// The gradient of the distance to triangle `t` at `p`, with the given sign.
+    fn gradient(&self, p: Vec3, t: u32, sign: f32) -> Vec3 {
+        let q = closest_on_triangle(p, &self.corners[t as usize]).0;
+        let d = q.distance(p);
+        if d > 1e-9 {
+            (p - q) * (sign / d)
         } else {
-            d
+            self.face_normal[t as usize]
         }
     }
 }
@@ -262,11 +273,12 @@ pub struct GridOptions {
     pub resolution: usize,
     /// How far the box reaches beyond the mesh's bounds (m).
     pub margin: f32,
-    /// Exact band half-width in cells (raised to 1.75 if smaller, see the module notes).
+    /// Exact band half-width of the coarser levels, in their cells (raised to 1.75): nodes
+    /// this close to the surface get their nearest triangle by rasterising every triangle.
     pub band_cells: f32,
-    /// Closest-triangle propagation reaches nodes up to about this far from the surface (m);
-    /// beyond it a node is trilinear in exact values on a lattice of every
-    /// [`COARSE_STRIDE`]-th node, for a fraction of the cost.
+    /// Reach (m): nodes up to about this far from the surface get closest-triangle
+    /// distances at full resolution; farther nodes are trilinear in the finest coarser
+    /// level that reached them (see the module notes).
     pub propagate: f32,
 }
 
@@ -276,12 +288,115 @@ impl Default for GridOptions {
     }
 }
 
-/// Default reach of the closest-triangle propagation beyond the band (m): hair layers and
-/// collision pushes look at most a few centimetres out.
-pub const DEFAULT_PROPAGATE: f32 = 0.03;
+/// Default reach of the full-resolution closest-triangle distances (m): the grid's error
+/// is stated within 2 cm of the surface, where hair layers and collision pushes look.
+pub const DEFAULT_PROPAGATE: f32 = 0.02;
 
-/// Fine nodes per coarse-lattice cell edge for the far field.
-pub const COARSE_STRIDE: usize = 4;
+/// The coarsest level's cell is at most this (m); its nodes are exact BVH queries.
+pub const COARSEST_CELL: f32 = 0.03;
+
+/// Most halvings between the coarsest level and the grid.
+const MAX_LEVELS: usize = 6;
+
+/// One level of the hierarchy: values and the triangle each value is the distance to
+/// (`NONE` where the value is interpolated from the level above).
+struct Level {
+    dims: [usize; 3],
+    vals: Vec<f32>,
+    tri: Vec<u32>,
+    /// Unit gradient at the nodes on triangles (zero elsewhere; empty at the grid).
+    grad: Vec<Vec3>,
+}
+
+/// The last halvings refine only cells whose corner gradients differ by more than
+/// [`SMOOTH_TOL`] (in the others the distance is smooth enough for trilinear).
+const SMOOTH_LEVELS: usize = 1;
+
+/// Largest difference of unit gradients across a cell that counts as smooth: trilinear
+/// interpolation is then off by about cell · tol / 8.
+const SMOOTH_TOL: f32 = 0.1;
+
+/// Exact band: for every node within `band` of the surface, the nearest triangle (ties to
+/// the lower index) and its unsigned distance, written into `dist` / `tri` (x fastest over
+/// `dims`, initialised to ∞ / `NONE`). A node within `band` of its nearest triangle lies
+/// in that triangle's box grown by `band`, so no band node is missed. Parallel over z-slabs
+/// with the triangles bucketed by slab, so the result does not depend on the threads.
+#[allow(clippy::too_many_arguments)]
+fn rasterise_band(
+    tris: &Triangles,
+    lo: Vec3,
+    cell: f32,
+    dims: [usize; 3],
+    band: f32,
+    keep: &(dyn Fn(usize, usize, usize) -> bool + Sync),
+    dist: &mut [f32],
+    tri: &mut [u32],
+) {
+    const SLAB: usize = 4;
+    let [nx, ny, nz] = dims;
+    let index_range = |a: f32, b: f32, n: usize| -> (usize, usize) {
+        let i0 = ((a / cell).ceil().max(0.0) as usize).min(n);
+        let i1 = ((b / cell).floor().max(-1.0) + 1.0) as usize;
+        (i0, i1.min(n))
+    };
+    let mut boxes = Vec::with_capacity(tris.corners.len());
+    let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); nz.div_ceil(SLAB)];
+    for (t, c) in tris.corners.iter().enumerate() {
+        let tlo = c[0].min(c[1]).min(c[2]) - lo - Vec3::splat(band);
+        let thi = c[0].max(c[1]).max(c[2]) - lo + Vec3::splat(band);
+        let r = [index_range(tlo.x, thi.x, nx), index_range(tlo.y, thi.y, ny), index_range(tlo.z, thi.z, nz)];
+        if r.iter().all(|(a, b)| a < b) {
+            for bucket in &mut buckets[r[2].0 / SLAB..=(r[2].1 - 1) / SLAB] {
+                bucket.push(t as u32);
+            }
+        }
+        boxes.push(r);
+    }
+    let slab = nx * ny * SLAB;
+    dist.par_chunks_mut(slab).zip(tri.par_chunks_mut(slab)).zip(&buckets).enumerate().for_each(
+        |(s, ((dc, tc), bucket))| {
+            let (k0, k1) = (s * SLAB, ((s + 1) * SLAB).min(nz));
+            for &t in bucket {
+                let [ri, rj, rk] = boxes[t as usize];
+                let corners = &tris.corners[t as usize];
+                let n = tris.face_normal[t as usize];
+                for k in rk.0.max(k0)..rk.1.min(k1) {
+                    for j in rj.0..rj.1 {
+                        let row = lo + Vec3::new(0.0, j as f32, k as f32) * cell;
+                        let base = nx * (j + ny * (k - k0));
+                        for i in ri.0..ri.1 {
+                            let p = row + Vec3::new(i as f32 * cell, 0.0, 0.0);
+                            // Cheap rejection by the triangle's plane.
+                            if (p - corners[0]).dot(n).abs() > band || !keep(i, j, k) {
+                                continue;
+                            }
+                            let d = closest_on_triangle(p, corners).0.distance(p);
+                            let o = base + i;
+                            if d <= band && (d < dc[o] || (d == dc[o] && t < tc[o])) {
+                                dc[o] = d;
+                                tc[o] = t;
+                            }
+                        }
+                    }
+                }
+            }
+        },
+    );
+}
+
+/// The box a grid of `mesh` covers before rounding up to whole coarsest cells: its bounds
+/// grown by the margin. `None` for a mesh without vertices.
+fn grid_box(mesh: &TriMesh, opts: &GridOptions) -> Option<(Vec3, Vec3)> {
+    let (lo, hi) = mesh.bounds()?;
+    let margin = if opts.margin.is_finite() { opts.margin.max(0.0) } else { 0.0 };
+    let lo = lo - Vec3::splat(margin);
+    Some((lo, (hi + Vec3::splat(margin)).max(lo + Vec3::splat(1e-6))))
+}
+
+/// The cell (m) of the grid [`from_mesh`] builds for `mesh` with `opts` (0 for an empty mesh).
+pub fn cell_size(mesh: &TriMesh, opts: &GridOptions) -> f32 {
+    grid_box(mesh, opts).map_or(0.0, |(lo, hi)| (hi - lo).max_element() / (opts.resolution.max(2) - 1) as f32)
+}
 
 /// Signed distance grid of a closed, consistently wound `mesh` over its bounding box grown by
 /// `opts.margin`, with `opts.resolution` nodes along the box's longest axis (see the module
@@ -298,7 +413,7 @@ pub const COARSE_STRIDE: usize = 4;
 /// let g = from_mesh(&TriMesh::new(positions, faces), &GridOptions { resolution: 64, ..Default::default() }).unwrap();
 /// assert!((g.value(Vec3::new(0.15, 0.0, 0.0)) - 0.05).abs() < 1e-4);
 /// assert!((g.value(Vec3::new(0.075, 0.01, 0.0)) + 0.025).abs() < 1e-4);
-/// assert!(g.value(Vec3::ZERO) < -0.08); // far field: trilinear in a coarse exact lattice
+/// assert!(g.value(Vec3::ZERO) < -0.08); // far field: trilinear in a coarser level
 /// ```
 pub fn from_mesh(mesh: &TriMesh, opts: &GridOptions) -> Result<SdfGrid, SdfError> {
     let resolution = opts.resolution;
@@ -315,21 +430,22 @@ pub fn from_mesh(mesh: &TriMesh, opts: &GridOptions) -> Result<SdfGrid, SdfError
     if let Some(&index) = mesh.faces.iter().flatten().find(|&&i| i as usize >= nv) {
         return Err(SdfError::BadIndex { index, vertices: nv });
     }
-    let (lo, hi) = mesh.bounds().ok_or(SdfError::Empty)?;
-    let margin = if opts.margin.is_finite() { opts.margin.max(0.0) } else { 0.0 };
-    let lo = lo - Vec3::splat(margin);
-    let hi = hi + Vec3::splat(margin);
-    let ext = (hi - lo).max(Vec3::splat(1e-6));
+    let (lo, hi) = grid_box(mesh, opts).ok_or(SdfError::Empty)?;
+    let ext = hi - lo;
     let cell = ext.max_element() / (resolution - 1) as f32;
-    let dim = |e: f32| ((e / cell).ceil() as usize + 1).max(2);
+    let mut levels = 0;
+    while levels < MAX_LEVELS && cell * (2usize << levels) as f32 <= COARSEST_CELL {
+        levels += 1;
+    }
+    // Whole coarsest cells along every axis, so each level halves the one above exactly.
+    let stride = 1usize << levels;
+    let dim = |e: f32| ((e / cell).ceil() as usize).div_ceil(stride).max(1) * stride + 1;
     let dims = [dim(ext.x), dim(ext.y), dim(ext.z)];
-    let [nx, ny, nz] = dims;
-    if nx * ny * nz > MAX_NODES {
+    if dims.iter().product::<usize>() > MAX_NODES {
         return Err(SdfError::Resolution(resolution));
     }
-    let band_cells = if opts.band_cells.is_finite() { opts.band_cells.max(1.75) } else { DEFAULT_BAND_CELLS };
-    let band = band_cells * cell;
-    let exact_layers = if opts.propagate.is_finite() { (opts.propagate.max(0.0) / cell).ceil() as usize } else { 0 };
+    let band_cells = if opts.band_cells.is_finite() { opts.band_cells.max(BAND_MIN_CELLS) } else { DEFAULT_BAND_CELLS };
+    let reach = if opts.propagate.is_finite() { opts.propagate.max(0.0) } else { 0.0 };
     let timing = std::env::var_os("STRANDHEAD_TIMING").is_some();
     let t0 = std::time::Instant::now();
     let lap = |what: &str| {
@@ -339,289 +455,154 @@ pub fn from_mesh(mesh: &TriMesh, opts: &GridOptions) -> Result<SdfGrid, SdfError
     };
     let tris = Triangles::new(mesh);
 
-    // Work on a grid padded by one node on every side, so the 26 neighbours of a real node
-    // are fixed index offsets; padding nodes are never claimed and hold no triangle.
-    let [px, py, pz] = [nx + 2, ny + 2, nz + 2];
-    let pad = |i: usize, j: usize, k: usize| (i + 1) + px * ((j + 1) + py * (k + 1));
-    let node_of = |q: usize| {
-        let (i, j, k) = (q % px, (q / px) % py, q / (px * py));
-        lo + Vec3::new(i as f32 - 1.0, j as f32 - 1.0, k as f32 - 1.0) * cell
-    };
-    let is_real = |q: usize| {
-        let (i, j, k) = (q % px, (q / px) % py, q / (px * py));
-        (1..=nx).contains(&i) && (1..=ny).contains(&j) && (1..=nz).contains(&k)
-    };
-
-    // 1. Band: triangles bucketed by slabs of (padded) z-planes; each slab is one task.
-    const SLAB: usize = 4;
-    let nslabs = pz.div_ceil(SLAB);
-    let index_range = |a: f32, b: f32, n: usize| -> (usize, usize) {
-        let i0 = ((a / cell).ceil().max(0.0) as usize).min(n);
-        let i1 = ((b / cell).floor().max(-1.0) + 1.0) as usize;
-        (i0, i1.min(n))
-    };
-    let mut boxes = Vec::with_capacity(tris.corners.len());
-    let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); nslabs];
-    for (t, c) in tris.corners.iter().enumerate() {
-        let tlo = c[0].min(c[1]).min(c[2]) - lo - Vec3::splat(band);
-        let thi = c[0].max(c[1]).max(c[2]) - lo + Vec3::splat(band);
-        let r = [index_range(tlo.x, thi.x, nx), index_range(tlo.y, thi.y, ny), index_range(tlo.z, thi.z, nz)];
-        if r.iter().all(|(a, b)| a < b) {
-            for bucket in &mut buckets[(r[2].0 + 1) / SLAB..=r[2].1 / SLAB] {
-                bucket.push(t as u32);
-            }
-        }
-        boxes.push(r);
-    }
-    let mut near: Vec<(f32, u32)> = vec![(f32::INFINITY, NONE); px * py * pz];
-    near.par_chunks_mut(px * py * SLAB).zip(&buckets).enumerate().for_each(|(s, (chunk, bucket))| {
-        // Real k of this slab's padded planes.
-        let k_lo = (s * SLAB).max(1) - 1;
-        let k_hi = ((s + 1) * SLAB).min(nz + 1).saturating_sub(1);
-        let base = s * SLAB * px * py;
-        for &t in bucket {
-            let [ri, rj, rk] = boxes[t as usize];
-            let tri = &tris.corners[t as usize];
-            let n = tris.face_normal[t as usize];
-            for k in rk.0.max(k_lo)..rk.1.min(k_hi) {
-                for j in rj.0..rj.1 {
-                    let row = lo + Vec3::new(0.0, j as f32, k as f32) * cell;
-                    for i in ri.0..ri.1 {
-                        let p = row + Vec3::new(i as f32 * cell, 0.0, 0.0);
-                        // Cheap rejection by the triangle's plane.
-                        if (p - tri[0]).dot(n).abs() > band {
-                            continue;
-                        }
-                        let d = closest_on_triangle(p, tri).0.distance(p);
-                        let slot = &mut chunk[pad(i, j, k) - base];
-                        if d <= band && (d < slot.0 || (d == slot.0 && t < slot.1)) {
-                            *slot = (d, t);
-                        }
-                    }
-                }
-            }
-        }
-    });
-    drop(buckets);
-    lap("band");
-
-    // Band nodes: exact signed values. State: 0 open, 1 claimed by the layer being
-    // computed, 2 finished, 3 padding.
-    let mut tri: Vec<u32> = near.iter().map(|&(_, t)| t).collect();
-    drop(near);
-    let mut vals = vec![0f32; px * py * pz];
-    vals.par_chunks_mut(px).zip(tri.par_chunks(px)).enumerate().for_each(|(row, (v, ts))| {
-        for (i, (v, &t)) in v.iter_mut().zip(ts).enumerate() {
-            if t != NONE {
-                *v = tris.signed_distance(node_of(row * px + i), t);
-            }
-        }
-    });
-    let state: Vec<AtomicU8> = (0..px * py * pz)
+    // 1. Coarsest level: exact BVH queries at every node.
+    let exact = strandhead_geom::sdf::MeshSdf::try_new(mesh)?;
+    let cdims = dims.map(|n| (n - 1) / stride + 1);
+    let coarse_cell = cell * stride as f32;
+    let coarse: Vec<(f32, u32, Vec3)> = (0..cdims.iter().product::<usize>())
         .into_par_iter()
         .map(|q| {
-            AtomicU8::new(if !is_real(q) {
-                3
-            } else if tri[q] != NONE {
-                2
-            } else {
-                0
-            })
+            let (i, j, k) = (q % cdims[0], (q / cdims[0]) % cdims[1], q / (cdims[0] * cdims[1]));
+            let p = lo + Vec3::new(i as f32, j as f32, k as f32) * coarse_cell;
+            let t = exact.closest(p).triangle;
+            let (v, g) = tris.signed_with_gradient(p, t);
+            (v, t, g)
         })
         .collect();
+    let mut cur = Level {
+        dims: cdims,
+        vals: coarse.iter().map(|c| c.0).collect(),
+        tri: coarse.iter().map(|c| c.1).collect(),
+        grad: coarse.iter().map(|c| c.2).collect(),
+    };
+    drop(coarse);
+    lap("coarsest level");
 
-    lap("band signs");
-    // 2. Breadth-first layers over the 26-neighbourhood.
-    let mut offsets = [(0isize, 0f32); 26];
-    let mut n_off = 0;
-    for dk in -1isize..=1 {
-        for dj in -1isize..=1 {
-            for di in -1isize..=1 {
-                if (di, dj, dk) != (0, 0, 0) {
-                    let len = ((di * di + dj * dj + dk * dk) as f32).sqrt() * cell;
-                    offsets[n_off] = (di + px as isize * (dj + py as isize * dk), len);
-                    n_off += 1;
+    // 2. Halve the cell level by level (see the module notes).
+    for l in (0..levels).rev() {
+        let h = cell * (1usize << l) as f32;
+        // A node this far may still be needed: at the grid, for lookups within `reach`;
+        // above it, for the corners that finer nodes within reach take candidates from.
+        let need = reach + if l == 0 { 1.0 } else { 2.0 } * h * 3f32.sqrt();
+        let pd = cur.dims;
+        let nd = pd.map(|n| 2 * (n - 1) + 1);
+        let plane = nd[0] * nd[1];
+        let parent = &cur;
+        let pv = |ci: usize, cj: usize, ck: usize| ci + pd[0] * (cj + pd[1] * ck);
+        // Parent cells to refine: every corner on a triangle, a point within `need` of the
+        // surface possible (then every corner is within `need` plus the cell diagonal),
+        // and in the last halvings, corner gradients that disagree (a crease or the medial
+        // axis runs through the cell; elsewhere trilinear is already far below 0.1 mm).
+        let [cx, cy, cz] = pd.map(|n| n - 1);
+        let diag = 2.0 * h * 3f32.sqrt();
+        let smooth_test = l < SMOOTH_LEVELS;
+        let active: Vec<bool> = (0..cx * cy * cz)
+            .into_par_iter()
+            .map(|c| {
+                let (ci, cj, ck) = (c % cx, (c / cx) % cy, c / (cx * cy));
+                let q: [usize; 8] = std::array::from_fn(|n| pv(ci + (n & 1), cj + ((n >> 1) & 1), ck + (n >> 2)));
+                if !q.iter().all(|&q| parent.tri[q] != NONE && parent.vals[q].abs() <= need + diag) {
+                    return false;
                 }
-            }
+                !smooth_test || {
+                    let g0 = parent.grad[q[0]];
+                    q[1..].iter().any(|&q| parent.grad[q].distance_squared(g0) > SMOOTH_TOL * SMOOTH_TOL)
+                }
+            })
+            .collect();
+        let start = |x: usize, n: usize| (x / 2).min(n - 2);
+        let cell_of = |i: usize, j: usize, k: usize| start(i, pd[0]) + cx * (start(j, pd[1]) + cy * start(k, pd[2]));
+        let mut vals = vec![f32::INFINITY; plane * nd[2]];
+        let mut tri = vec![NONE; plane * nd[2]];
+        // Gradients only where a finer level will read them.
+        let store_grad = l > 0;
+        let mut grad = vec![Vec3::ZERO; if store_grad { plane * nd[2] } else { nd[2] }];
+        // Exact band (in refined cells): at least √3 cells, so a node off the band is
+        // farther from the surface than from its nearest parent node and has its sign.
+        let band_l = band_cells * h;
+        let keep = |i: usize, j: usize, k: usize| active[cell_of(i, j, k)];
+        rasterise_band(&tris, lo, h, nd, band_l, &keep, &mut vals, &mut tri);
+        if timing {
+            let n_active = active.iter().filter(|&&a| a).count();
+            lap(&format!("level {l} ({n_active} of {} cells refined) band", active.len()));
         }
-    }
-    let mut front: Vec<usize> = (0..tri.len()).into_par_iter().filter(|&q| tri[q] != NONE).collect();
-    if front.is_empty() {
-        // No node within the band (a grid far coarser than the mesh): seed with the node
-        // nearest to a vertex so the propagation still covers the grid.
-        let p = mesh.positions[mesh.faces[0][0] as usize] - lo;
-        let [i, j, k] = [0, 1, 2].map(|a| ((p[a] / cell).round().max(0.0) as usize).min(dims[a] - 1));
-        let q = pad(i, j, k);
-        tri[q] = 0;
-        vals[q] = tris.signed_distance(node_of(q), 0);
-        state[q].store(2, Ordering::Relaxed);
-        front.push(q);
-    }
-    let mut layer = 0;
-    while !front.is_empty() && layer < exact_layers {
-        layer += 1;
-        // Claim the open neighbours of the front; which thread claims a node does not
-        // matter, its value depends only on finished layers.
-        let next: Vec<usize> = front
-            .par_chunks(4096)
-            .map(|part| {
-                let mut acc = Vec::new();
-                for &q in part {
-                    for &(off, _) in &offsets {
-                        let r = q.wrapping_add_signed(off);
-                        if state[r].load(Ordering::Relaxed) == 0
-                            && state[r].compare_exchange(0, 1, Ordering::Relaxed, Ordering::Relaxed).is_ok()
-                        {
-                            acc.push(r);
+        vals.par_chunks_mut(plane)
+            .zip(tri.par_chunks_mut(plane))
+            .zip(grad.par_chunks_mut(if store_grad { plane } else { 1 }))
+            .enumerate()
+            .for_each(|(k, ((vs, ts), gs))| {
+                for j in 0..nd[1] {
+                    for i in 0..nd[0] {
+                        let o = i + nd[0] * j;
+                        if ts[o] != NONE {
+                            // Band node: exact nearest triangle, signed by its pseudo-normal.
+                            let p = lo + Vec3::new(i as f32, j as f32, k as f32) * h;
+                            let (v, g) = tris.signed_with_gradient(p, ts[o]);
+                            vs[o] = v;
+                            if store_grad {
+                                gs[o] = g;
+                            }
+                            continue;
+                        }
+                        if i % 2 == 0 && j % 2 == 0 && k % 2 == 0 {
+                            let q = pv(i / 2, j / 2, k / 2);
+                            vs[o] = parent.vals[q];
+                            ts[o] = parent.tri[q];
+                            if store_grad {
+                                gs[o] = parent.grad[q];
+                            }
+                            continue;
+                        }
+                        // The parent cell holding this node (the lower one where it lies on
+                        // a cell face), and where in it the node lies (0, ½ or 1 per axis).
+                        let b = [start(i, pd[0]), start(j, pd[1]), start(k, pd[2])];
+                        let frac = |x: usize, s: usize| x as f32 * 0.5 - s as f32;
+                        let t3 = [frac(i, b[0]), frac(j, b[1]), frac(k, b[2])];
+                        let corner = |n: usize| pv(b[0] + (n & 1), b[1] + ((n >> 1) & 1), b[2] + (n >> 2));
+                        if !active[b[0] + cx * (b[1] + cy * b[2])] {
+                            let corner_vals: [f32; 8] = std::array::from_fn(|n| parent.vals[corner(n)]);
+                            vs[o] = trilinear(&corner_vals, t3[0], t3[1], t3[2]);
+                            continue;
+                        }
+                        let mut cands = [NONE; 8];
+                        let mut n_c = 0;
+                        for n in 0..8 {
+                            let t = parent.tri[corner(n)];
+                            if !cands[..n_c].contains(&t) {
+                                cands[n_c] = t;
+                                n_c += 1;
+                            }
+                        }
+                        let p = lo + Vec3::new(i as f32, j as f32, k as f32) * h;
+                        let mut best = (f32::INFINITY, NONE);
+                        for &t in &cands[..n_c] {
+                            let d = tris.distance(p, t);
+                            if d < best.0 || (d == best.0 && t < best.1) {
+                                best = (d, t);
+                            }
+                        }
+                        let (t, d) = tris.descend(p, best.1, best.0);
+                        ts[o] = t;
+                        // Off the band, the node is farther from the surface than from its
+                        // nearest parent node (at most √3 cells away), so it has that sign.
+                        let nearest =
+                            (t3[0] == 1.0) as usize | ((t3[1] == 1.0) as usize) << 1 | ((t3[2] == 1.0) as usize) << 2;
+                        let sign = if parent.vals[corner(nearest)] < 0.0 { -1.0 } else { 1.0 };
+                        vs[o] = sign * d;
+                        if store_grad {
+                            gs[o] = tris.gradient(p, t, sign);
                         }
                     }
                 }
-                acc
-            })
-            .flatten()
-            .collect();
-        let results: Vec<(u32, f32)> = next
-            .par_iter()
-            .map(|&q| {
-                let mut cands = [NONE; 26];
-                let mut n_c = 0;
-                let mut sign = 0.0f32;
-                for &(off, _) in &offsets {
-                    let r = q.wrapping_add_signed(off);
-                    if state[r].load(Ordering::Relaxed) != 2 {
-                        continue;
-                    }
-                    if sign == 0.0 {
-                        sign = if vals[r] < 0.0 { -1.0 } else { 1.0 };
-                    }
-                    let t = tri[r];
-                    if t != NONE && !cands[..n_c].contains(&t) {
-                        cands[n_c] = t;
-                        n_c += 1;
-                    }
-                }
-                let p = node_of(q);
-                let mut best = (f32::INFINITY, NONE);
-                for &t in &cands[..n_c] {
-                    let d = tris.distance(p, t);
-                    if d < best.0 || (d == best.0 && t < best.1) {
-                        best = (d, t);
-                    }
-                }
-                let (t, d) = tris.descend(p, best.1, best.0);
-                (t, sign * d)
-            })
-            .collect();
-        for (&q, &(t, v)) in next.iter().zip(&results) {
-            tri[q] = t;
-            vals[q] = v;
-        }
-        next.par_iter().for_each(|&q| state[q].store(2, Ordering::Relaxed));
-        front = next;
+            });
+        cur = Level { dims: nd, vals, tri, grad };
+        lap(&format!("level {l}"));
     }
-    lap("layers");
-    // 3. Refinement: the layers are in grid steps, not in distance order, so a node's
-    // nearest triangle may reach its neighbours only after it was finished. Jacobi passes
-    // over the propagated nodes within reach re-test every neighbour's triangle until
-    // nothing changes.
-    let reach = exact_layers as f32 * cell + band;
-    let within = |tri: &[u32], vals: &[f32], q: usize| tri[q] != NONE && vals[q].abs() > band && vals[q].abs() <= reach;
-    let mut todo: Vec<usize> = (0..tri.len()).into_par_iter().filter(|&q| within(&tri, &vals, q)).collect();
-    for _pass in 0..REFINE_PASSES {
-        let updates: Vec<(usize, u32, f32)> = todo
-            .par_iter()
-            .filter_map(|&q| {
-                let own = tri[q];
-                let p = node_of(q);
-                let mut best = (vals[q].abs(), own);
-                let mut seen = [NONE; 27];
-                seen[0] = own;
-                let mut n_s = 1;
-                for &(off, _) in &offsets {
-                    let t = tri[q.wrapping_add_signed(off)];
-                    if t == NONE || seen[..n_s].contains(&t) {
-                        continue;
-                    }
-                    seen[n_s] = t;
-                    n_s += 1;
-                    let d = tris.distance(p, t);
-                    if d < best.0 || (d == best.0 && t < best.1) {
-                        best = (d, t);
-                    }
-                }
-                if best.1 == own {
-                    return None;
-                }
-                let (t, d) = tris.descend(p, best.1, best.0);
-                Some((q, t, d.copysign(vals[q])))
-            })
-            .collect();
-        if updates.is_empty() {
-            break;
-        }
-        for &(q, t, v) in &updates {
-            tri[q] = t;
-            vals[q] = v;
-        }
-        // Next pass: only the neighbours of what changed (sorted, deduplicated).
-        let mut next: Vec<usize> = updates
-            .iter()
-            .flat_map(|&(q, _, _)| offsets.iter().map(move |&(off, _)| q.wrapping_add_signed(off)))
-            .filter(|&r| within(&tri, &vals, r))
-            .collect();
-        next.par_sort_unstable();
-        next.dedup();
-        todo = next;
-        lap("refine pass");
-    }
-    lap("refined");
-
-    // 4. Far field: nodes the propagation did not reach are trilinear in exact distances
-    // on a coarse lattice. They are farther than `reach` from the surface and the lattice
-    // corners around them are within a coarse cell diagonal, which is less, so all corners
-    // have the node's sign.
-    let s_ = COARSE_STRIDE;
-    let cd = |n: usize| (n - 1).div_ceil(s_) + 1;
-    let cdims = [cd(nx), cd(ny), cd(nz)];
-    let far_any = (0..tri.len()).into_par_iter().any(|q| state[q].load(Ordering::Relaxed) == 0);
-    let coarse: Vec<f32> = if far_any {
-        let exact = strandhead_geom::sdf::MeshSdf::try_new(mesh)?;
-        (0..cdims[0] * cdims[1] * cdims[2])
-            .into_par_iter()
-            .map(|c| {
-                let (i, j, k) = (c % cdims[0], (c / cdims[0]) % cdims[1], c / (cdims[0] * cdims[1]));
-                exact.distance(lo + Vec3::new((i * s_) as f32, (j * s_) as f32, (k * s_) as f32) * cell)
-            })
-            .collect()
-    } else {
-        Vec::new()
-    };
-    let split = |i: usize, n: usize| {
-        let c = (i / s_).min(n - 2);
-        (c, (i - c * s_) as f32 / s_ as f32)
-    };
-    let mut values = vec![0f32; nx * ny * nz];
-    values.par_chunks_mut(nx).enumerate().for_each(|(row, out)| {
-        let (j, k) = (row % ny, row / ny);
-        let start = pad(0, j, k);
-        out.copy_from_slice(&vals[start..start + nx]);
-        let (cj, ty) = split(j, cdims[1]);
-        let (ck, tz) = split(k, cdims[2]);
-        for (i, v) in out.iter_mut().enumerate() {
-            if state[start + i].load(Ordering::Relaxed) != 0 {
-                continue;
-            }
-            let (ci, tx) = split(i, cdims[0]);
-            let at = |a: usize, b: usize, c: usize| coarse[a + cdims[0] * (b + cdims[1] * c)];
-            let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
-            let x00 = lerp(at(ci, cj, ck), at(ci + 1, cj, ck), tx);
-            let x10 = lerp(at(ci, cj + 1, ck), at(ci + 1, cj + 1, ck), tx);
-            let x01 = lerp(at(ci, cj, ck + 1), at(ci + 1, cj, ck + 1), tx);
-            let x11 = lerp(at(ci, cj + 1, ck + 1), at(ci + 1, cj + 1, ck + 1), tx);
-            *v = lerp(lerp(x00, x10, ty), lerp(x01, x11, ty), tz);
-        }
-    });
-    Ok(SdfGrid { origin: lo, cell, dims, values, exact_band: band })
+    debug_assert_eq!(cur.dims, dims);
+    // Exact BVH values when there is one level only; otherwise exact in the band of the
+    // refined cells, trilinear within about 0.1 mm in the smooth ones (see the notes).
+    let exact_band = if levels == 0 { f32::INFINITY } else { 0.0 };
+    Ok(SdfGrid { origin: lo, cell, dims, values: cur.vals, exact_band })
 }
 
 #[cfg(test)]
@@ -684,37 +665,32 @@ mod tests {
     }
 
     #[test]
-    fn band_is_exact_and_propagation_is_close_with_the_right_sign() {
+    fn levels_are_close_to_exact_with_the_right_sign() {
         let m = blob(40, 80);
         assert!(m.is_closed_consistent());
         let exact = MeshSdf::new(&m);
-        let opts = GridOptions { resolution: 64, propagate: 0.03, ..Default::default() };
+        let opts = GridOptions { resolution: 64, propagate: 0.02, ..Default::default() };
         let g = from_mesh(&m, &opts).unwrap();
         let [nx, ny, _] = g.dims;
-        let mut worst_band = 0f32;
-        let mut worst_near = 0f32;
-        let mut worst_far = 0f32;
+        let (mut worst_near, mut worst_far, mut n_near) = (0f32, 0f32, 0);
         for (q, &v) in g.values.iter().enumerate() {
             let p = g.origin + Vec3::new((q % nx) as f32, ((q / nx) % ny) as f32, (q / (nx * ny)) as f32) * g.cell;
             let e = exact.distance(p);
-            assert!(v.signum() == e.signum() || e.abs() < 1e-6, "sign at {p}: grid {v} exact {e}");
+            // Trilinear nodes in smooth cells may cross zero within their error.
+            assert!(v.signum() == e.signum() || e.abs() < 0.1 * g.cell, "sign at {p}: grid {v} exact {e}");
             let err = (v - e).abs();
-            if e.abs() <= g.exact_band {
-                worst_band = worst_band.max(err);
-            } else if e.abs() <= 0.03 {
-                // Propagated values are distances to real triangles, never below the truth.
-                assert!(v.abs() >= e.abs() - 1e-6, "{p}: {v} below exact {e}");
+            if e.abs() <= 0.02 {
                 worst_near = worst_near.max(err);
+                n_near += 1;
             } else {
                 worst_far = worst_far.max(err);
             }
         }
-        assert!(worst_band < 2e-6, "band error {worst_band}");
-        assert!(worst_near < 0.05 * g.cell, "propagated error {worst_near} (cell {})", g.cell);
-        // The far field is trilinear in an exact coarse lattice: off by less than a coarse
-        // cell even across the blob's medial axis.
-        let coarse_cell = COARSE_STRIDE as f32 * g.cell;
-        assert!(worst_far < 0.75 * coarse_cell, "far-field error {worst_far} (coarse cell {coarse_cell})");
+        assert!(n_near > 10_000, "{n_near} nodes within 2 cm");
+        // Within reach: closest-triangle distances, or trilinear where the distance is smooth.
+        assert!(worst_near < 0.1 * g.cell, "error within reach {worst_near} (cell {})", g.cell);
+        // Beyond: trilinear in coarser levels, off by less than a coarsest cell.
+        assert!(worst_far < COARSEST_CELL, "far-field error {worst_far}");
         assert_eq!(g, from_mesh(&m, &opts).unwrap(), "deterministic");
     }
 

@@ -96,7 +96,7 @@ fn write_model(path: &Path, m: &Model, betas: Option<&[f32]>, with_scalp: bool) 
 }
 
 fn opts(betas: Option<Vec<f32>>) -> FlameOptions {
-    FlameOptions { betas, build: BuildOptions { sdf_resolution: 32 }, ..Default::default() }
+    FlameOptions { betas, build: BuildOptions::with_sdf_resolution(32), ..Default::default() }
 }
 
 #[test]

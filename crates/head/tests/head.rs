@@ -21,7 +21,7 @@ fn head(prompt: &str) -> Arc<Head> {
         return h.clone();
     }
     let spec = strandhead_spec::parse_prompt(prompt).unwrap().head;
-    let h = Arc::new(Head::build_with(&spec, assets(), &BuildOptions { sdf_resolution: 24 }).unwrap());
+    let h = Arc::new(Head::build_with(&spec, assets(), &BuildOptions::with_sdf_resolution(24)).unwrap());
     map.lock().unwrap().insert(prompt.to_string(), h.clone());
     h
 }
@@ -62,7 +62,7 @@ fn adult_head_is_closed_sized_and_deterministic() {
     assert!(lo.y > 1.3 && hi.y < 1.95, "head sits on a standing body: {lo} {hi}");
     assert_eq!(h.eyes.len(), 2);
     assert!(h.landmarks.eye_left.x > 0.0 && h.landmarks.eye_right.x < 0.0, "left eye on +x");
-    let again = Head::build_with(&h.spec, assets(), &BuildOptions { sdf_resolution: 24 }).unwrap();
+    let again = Head::build_with(&h.spec, assets(), &BuildOptions::with_sdf_resolution(24)).unwrap();
     assert_eq!(again.mesh, h.mesh, "same spec, same mesh");
     assert_eq!(again.scalp.uv, h.scalp.uv);
 }
@@ -238,7 +238,7 @@ fn every_word_rule_modifier_exists_in_makehuman() {
 
 #[test]
 fn flame_models_are_placed_at_the_default_heads_eyes() {
-    let h = Head::build_with(&Default::default(), assets(), &BuildOptions { sdf_resolution: 8 }).unwrap();
+    let h = Head::build_with(&Default::default(), assets(), &BuildOptions::with_sdf_resolution(8)).unwrap();
     let mid = 0.5 * (h.landmarks.eye_left + h.landmarks.eye_right);
     eprintln!("default head eye midpoint {mid}");
     assert!(mid.distance(strandhead_head::flame::EYE_MIDPOINT) < 0.003, "{mid}");
