@@ -344,6 +344,14 @@ impl TextureField {
         let dtype = self.table.dtype();
         let dev = self.table.device().clone();
         let y = Tensor::from_slice(target.as_flattened(), (x.points, 3), &dev)?.to_dtype(dtype)?;
+        // Start the output bias at the logit of the mean target colour, so that Adam spends its
+        // steps on the variations rather than on leaving σ(·) ≈ 0.5.
+        let mean: Vec<f64> = (0..3)
+            .map(|c| target.iter().map(|t| t[c] as f64).sum::<f64>() / target.len().max(1) as f64)
+            .map(|m| m.clamp(1e-3, 1.0 - 1e-3))
+            .collect();
+        let logit: Vec<f32> = mean.iter().map(|m| (m / (1.0 - m)).ln() as f32).collect();
+        self.b2.set(&Tensor::from_vec(logit, 3, &dev)?.to_dtype(dtype)?)?;
         let params = ParamsAdamW { lr: learning_rate, weight_decay: 0.0, ..Default::default() };
         let mut opt = AdamW::new(self.vars(), params)?;
         for _ in 0..steps {
