@@ -35,27 +35,37 @@ pub fn l_sdf_inside(strands: &StrandSet, sdf: &SdfGrid, margin: f32, weight: f64
         strands.num_points()
     );
     let w32 = weight as f32;
+    weight
+        * sum_over_points(strands, grad, |p, g| {
+            let (v, gs) = sdf.value_grad(p);
+            let pen = margin - v;
+            if pen > 0.0 {
+                *g -= gs * w32;
+                pen as f64
+            } else {
+                0.0
+            }
+        })
+}
+
+/// Σ `term(p, grad_p)` over every finite non-root point, strands in parallel (each strand's
+/// partial sum in point order, then the strands' sums in strand order: deterministic).
+/// `term` returns the point's penalty and adds its weighted gradient into `grad_p`.
+fn sum_over_points(strands: &StrandSet, grad: &mut [Vec3], term: impl Fn(Vec3, &mut Vec3) -> f64 + Sync) -> f64 {
     let per_strand: Vec<f64> = split_by_offsets(grad, strands.offsets())
         .into_par_iter()
         .enumerate()
         .map(|(i, gi)| {
-            let s = strands.strand(i);
             let mut sum = 0.0f64;
-            for (p, g) in s.iter().zip(gi.iter_mut()).skip(1) {
-                if !p.is_finite() {
-                    continue;
-                }
-                let (v, gs) = sdf.value_grad(*p);
-                let pen = margin - v;
-                if pen > 0.0 {
-                    sum += pen as f64;
-                    *g -= gs * w32;
+            for (p, g) in strands.strand(i).iter().zip(gi.iter_mut()).skip(1) {
+                if p.is_finite() {
+                    sum += term(*p, g);
                 }
             }
             sum
         })
         .collect();
-    weight * per_strand.iter().sum::<f64>()
+    per_strand.iter().sum::<f64>()
 }
 
 /// Fraction of non-root points with `sdf(p) < -tolerance` (diagnostic for reports and tests).
@@ -127,28 +137,16 @@ pub fn l_bbox(strands: &StrandSet, bbox: &BBox, weight: f64, grad: &mut [Vec3]) 
     );
     let c = ((bbox.min + bbox.max) * 0.5).as_dvec3();
     let h = ((bbox.max - bbox.min) * 0.5).as_dvec3();
-    let per_strand: Vec<f64> = split_by_offsets(grad, strands.offsets())
-        .into_par_iter()
-        .enumerate()
-        .map(|(i, gi)| {
-            let s = strands.strand(i);
-            let mut sum = 0.0f64;
-            for (p, g) in s.iter().zip(gi.iter_mut()).skip(1) {
-                if !p.is_finite() {
-                    continue;
-                }
-                let d = p.as_dvec3() - c;
-                let out = (d.abs() - h).max(glam::DVec3::ZERO);
-                let dist = out.length();
-                if dist > 0.0 {
-                    sum += dist;
-                    // ∂‖out‖/∂p = (out/‖out‖) ⊙ sign(p − c) on the axes that are outside.
-                    let dir = out / dist * d.signum();
-                    *g += (dir * weight).as_vec3();
-                }
+    weight
+        * sum_over_points(strands, grad, |p, g| {
+            let d = p.as_dvec3() - c;
+            let out = (d.abs() - h).max(glam::DVec3::ZERO);
+            let dist = out.length();
+            if dist > 0.0 {
+                // ∂‖out‖/∂p = (out/‖out‖) ⊙ sign(p − c) on the axes that are outside.
+                let dir = out / dist * d.signum();
+                *g += (dir * weight).as_vec3();
             }
-            sum
+            dist
         })
-        .collect();
-    weight * per_strand.iter().sum::<f64>()
 }

@@ -341,21 +341,22 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
     };
     // The initial guides: decoded from the fitted map (before any optimisation step).
     let init_strands = with_detail(decoder.decode(&fit_map)?);
+    // The optimiser state after `step` steps, as `--resume` reads it back.
+    let snapshot = |step: usize, map: &[f32], adam_m: &[f32], adam_v: &[f32], curve: &[LossRecord]| Checkpoint {
+        key: key.clone(),
+        step,
+        resolution: res,
+        channels: codec.latent_dim(),
+        map: map.to_vec(),
+        fit_map: fit_map.clone(),
+        adam_m: adam_m.to_vec(),
+        adam_v: adam_v.to_vec(),
+        curve: curve.to_vec(),
+        fit_json: fit_json.clone(),
+    };
     if start_step == 0 {
         if let Some(save) = checkpoint.as_mut() {
-            let ck = Checkpoint {
-                key: key.clone(),
-                step: 0,
-                resolution: res,
-                channels: codec.latent_dim(),
-                map: map.clone(),
-                fit_map: fit_map.clone(),
-                adam_m: adam_m.clone(),
-                adam_v: adam_v.clone(),
-                curve: curve.clone(),
-                fit_json: fit_json.clone(),
-            };
-            save(&ck).map_err(PipelineError::Checkpoint)?;
+            save(&snapshot(0, &map, &adam_m, &adam_v, &curve)).map_err(PipelineError::Checkpoint)?;
         }
     }
 
@@ -414,19 +415,7 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
         let every = cfg.checkpoint.every;
         if every > 0 && (step + 1) % every == 0 && step + 1 < iters {
             if let Some(save) = checkpoint.as_mut() {
-                let ck = Checkpoint {
-                    key: key.clone(),
-                    step: step + 1,
-                    resolution: res,
-                    channels: codec.latent_dim(),
-                    map: map.clone(),
-                    fit_map: fit_map.clone(),
-                    adam_m: adam_m.clone(),
-                    adam_v: adam_v.clone(),
-                    curve: curve.clone(),
-                    fit_json: fit_json.clone(),
-                };
-                save(&ck).map_err(PipelineError::Checkpoint)?;
+                save(&snapshot(step + 1, &map, &adam_m, &adam_v, &curve)).map_err(PipelineError::Checkpoint)?;
             }
         }
     }
