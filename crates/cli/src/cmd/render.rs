@@ -189,13 +189,14 @@ fn hash_unit(i: usize, k: u32) -> f32 {
 const PREVIEW_DRAWN_STRANDS: usize = 7500;
 
 /// Adds child strands next to each strand (as hair renderers interpolate children around
-/// guides) until about [`PREVIEW_DRAWN_STRANDS`] are drawn, at most 3 per strand: each
+/// guides) until about [`PREVIEW_DRAWN_STRANDS`] are drawn, at most 2 per strand (the
+/// cost grows with the count): each
 /// follows its parent, offset sideways and away from `center` (never toward the head) by
 /// 2–5 mm at the tip, growing from 0 at the root as t². Returns the strands (parents first) and
 /// the parent index of each.
 fn with_children(strands: &StrandSet, center: Vec3) -> (StrandSet, Vec<usize>) {
     let n = strands.num_strands();
-    let children = (PREVIEW_DRAWN_STRANDS / n.max(1)).saturating_sub(1).min(3);
+    let children = (PREVIEW_DRAWN_STRANDS / n.max(1)).saturating_sub(1).min(2);
     let mut out = StrandSet::with_capacity(n * (1 + children), strands.points().len() * (1 + children));
     let mut parent: Vec<usize> = (0..n).collect();
     for i in 0..n {
