@@ -80,8 +80,10 @@ pub struct FitStage {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OptimiseStage {
-    /// Adam steps (paper: 5000 with SDS; the prior mode needs far fewer).
+    /// Adam steps in prior mode (no guidance hook): the prior losses converge in tens.
     pub iterations: usize,
+    /// Adam steps when a guidance hook (SDS) is configured: the paper's 5000.
+    pub guided_iterations: usize,
     /// Adam learning rate on the latent map.
     pub lr: f64,
     /// Learning-rate drops: `[fraction of iterations, factor]`, applied cumulatively.
@@ -199,6 +201,7 @@ impl Default for OptimiseStage {
     fn default() -> Self {
         OptimiseStage {
             iterations: 40,
+            guided_iterations: 5000,
             lr: 0.01,
             lr_drops: vec![(0.7, 0.3)],
             beta1: 0.9,
@@ -277,8 +280,13 @@ impl Config {
         if !(2..=MAX_RESOLUTION).contains(&r) {
             return Err(format!("fit.resolution = {r}: use 2..={MAX_RESOLUTION}"));
         }
-        if self.fit.steps > MAX_ITERATIONS || self.optimise.iterations > MAX_ITERATIONS {
-            return Err(format!("fit.steps / optimise.iterations: at most {MAX_ITERATIONS}"));
+        if self.fit.steps > MAX_ITERATIONS
+            || self.optimise.iterations > MAX_ITERATIONS
+            || self.optimise.guided_iterations > MAX_ITERATIONS
+        {
+            return Err(format!(
+                "fit.steps / optimise.iterations / optimise.guided_iterations: at most {MAX_ITERATIONS}"
+            ));
         }
         let pos = |v: f64, k: &str| -> Result<(), String> {
             if v.is_finite() && v > 0.0 {

@@ -218,6 +218,8 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
     let bounds = bbox.as_ref().map(|b| BoxBounds { min: b.min.to_array(), max: b.max.to_array() });
     let library_metrics = measure_guides(&head, &library.strands, &spec.hair, bounds.as_ref());
     let guidance_name = guidance.as_ref().map_or_else(|| "prior".to_string(), |g| g.name());
+    // SDS needs the paper's long schedule; the prior losses alone converge in tens of steps.
+    let iters = if guidance.is_some() { cfg.optimise.guided_iterations } else { cfg.optimise.iterations };
 
     // Bald (or nothing grew): no strands to fit or optimise.
     if library.strands.is_empty() {
@@ -274,7 +276,7 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
     let res = cfg.fit.resolution;
     let (fit_map, mut adam_m, mut adam_v, mut curve, start_step, fit_summary, resumed_map) = match resume {
         Some(ck) => {
-            if ck.resolution != res || ck.channels != codec.latent_dim() || ck.step > cfg.optimise.iterations {
+            if ck.resolution != res || ck.channels != codec.latent_dim() || ck.step > iters {
                 return Err(PipelineError::Checkpoint("checkpoint shape or step does not fit this config".into()));
             }
             let fit: Option<FitSummary> = serde_json::from_str(&ck.fit_json).ok();
@@ -361,7 +363,6 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
     }
 
     // Hair geometry optimisation: Adam on the latent map.
-    let iters = cfg.optimise.iterations;
     st.start("optimise", iters);
     let o = &cfg.optimise;
     let mut init_record: Option<LossRecord> = curve.first().cloned();

@@ -13,6 +13,7 @@ fn small_config() -> Config {
     c.dense.strands = 400;
     c.fit.resolution = 32;
     c.optimise.iterations = 6;
+    c.optimise.guided_iterations = 6;
     c.optimise.log_every = 1;
     c.checkpoint.every = 2;
     c
@@ -160,6 +161,8 @@ fn guidance_hook_is_called_every_step_and_moves_the_hair() {
     )
     .unwrap();
     assert_eq!(*calls.borrow(), (0..6).map(|s| (s, 6)).collect::<Vec<_>>());
+    // With a hook the guided schedule applies (the paper's 5000 by default, 6 here).
+    assert_eq!(Config::default().optimise.guided_iterations, 5000);
     assert_eq!(with.report.guidance, "pull-x");
     assert!(with.report.loss_curve.iter().all(|r| r.guidance != 0.0));
     let without =

@@ -40,7 +40,7 @@ pub struct GenerateOptions {
     /// Dense strands (overrides dense.strands; default 10000).
     #[arg(long)]
     pub dense: Option<usize>,
-    /// Optimisation iterations (overrides optimise.iterations).
+    /// Optimisation iterations (overrides optimise.iterations and, with --guidance, optimise.guided_iterations).
     #[arg(long)]
     pub iters: Option<usize>,
     /// TOML file with any of the pipeline's settings (see docs/GENERATE.md).
@@ -110,6 +110,7 @@ pub fn effective_config(a: &GenerateOptions) -> Result<Config> {
             bail!("--iters {i}: at most {}", strandhead_pipeline::config::MAX_ITERATIONS);
         }
         cfg.optimise.iterations = i;
+        cfg.optimise.guided_iterations = i;
     }
     cfg.validate().map_err(|e| anyhow::anyhow!("configuration: {e}"))?;
     Ok(cfg)
