@@ -39,12 +39,10 @@ pub fn c_mean(strands: &StrandSet) -> f32 {
     }
 }
 
-/// CS_ori with neighbour relations given as undirected index pairs `(i, k)`.
-///
-/// Pairs naming a strand out of range, or a strand with itself, are ignored. Returns 1.0
-/// when no strand has a neighbour (nothing disagrees).
-pub fn cs_ori(strands: &StrandSet, pairs: &[(usize, usize)]) -> f32 {
-    let n = strands.num_strands();
+/// Sorted, deduplicated, symmetric neighbour lists of `n` strands from undirected index
+/// `pairs`; pairs naming a strand out of range, or a strand with itself, are dropped.
+/// CS_ori and the L_ori loss both read neighbours through this, so they agree on A(i).
+pub fn neighbour_lists(n: usize, pairs: &[(usize, usize)]) -> Vec<Vec<usize>> {
     let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
     for &(a, b) in pairs {
         if a < n && b < n && a != b {
@@ -56,6 +54,16 @@ pub fn cs_ori(strands: &StrandSet, pairs: &[(usize, usize)]) -> f32 {
         a.sort_unstable();
         a.dedup();
     }
+    adj
+}
+
+/// CS_ori with neighbour relations given as undirected index pairs `(i, k)`.
+///
+/// Pairs naming a strand out of range, or a strand with itself, are ignored. Returns 1.0
+/// when no strand has a neighbour (nothing disagrees).
+pub fn cs_ori(strands: &StrandSet, pairs: &[(usize, usize)]) -> f32 {
+    let n = strands.num_strands();
+    let adj = neighbour_lists(n, pairs);
     let ori: Vec<Vec<Vec3>> = strands.iter().map(orientations).collect();
     let mut total = 0.0f64;
     let mut counted = 0usize;

@@ -20,22 +20,6 @@ use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 use strandhead_geom::StrandSet;
 
-/// Deduplicated, symmetric adjacency lists; out-of-range and self pairs are dropped.
-pub(crate) fn adjacency(n: usize, pairs: &[(usize, usize)]) -> Vec<Vec<usize>> {
-    let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for &(a, b) in pairs {
-        if a < n && b < n && a != b {
-            adj[a].push(b);
-            adj[b].push(a);
-        }
-    }
-    for a in adj.iter_mut() {
-        a.sort_unstable();
-        a.dedup();
-    }
-    adj
-}
-
 /// Orientation-consistency loss `weight · (1 − CS_ori)` over the neighbour `pairs`
 /// (undirected strand index pairs, e.g. from `strandhead_hair::metrics::delaunay_pairs`).
 ///
@@ -63,7 +47,8 @@ pub fn l_ori(strands: &StrandSet, pairs: &[(usize, usize)], weight: f64, grad: &
     );
     let n = strands.num_strands();
     let offsets = strands.offsets();
-    let adj = adjacency(n, pairs);
+    // The same neighbour lists CS_ori uses, so l_ori(weight 1) = 1 − cs_ori.
+    let adj = strandhead_geom::stats::neighbour_lists(n, pairs);
     let (ori, len) = all_orientations(strands.points(), offsets);
     let n_ori = |i: usize| strands.strand_len(i).saturating_sub(1);
     let counted = (0..n).filter(|&i| !adj[i].is_empty() && n_ori(i) > 0).count();
