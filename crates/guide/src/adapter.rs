@@ -107,25 +107,14 @@ impl HairGeometrySds {
         head: &TriMesh,
         opts: HairSdsOptions,
     ) -> Result<Self, GuideError> {
-        let norm = HeadNormalization::of_mesh(head)
-            .ok_or_else(|| GuideError::Input("head mesh is empty or degenerate".into()))?;
-        let (lo, hi) = head.bounds().expect("non-empty: checked by of_mesh");
-        if !(opts.scalp_area > 0.0 && opts.scalp_area.is_finite()) {
-            return Err(GuideError::Input(format!("scalp area {} m² must be positive", opts.scalp_area)));
-        }
-        if opts.sides < 3 {
-            return Err(GuideError::Input(format!("prism sides {} must be at least 3", opts.sides)));
-        }
-        if opts.render_size == Some(0) {
-            return Err(GuideError::Input("render size must be positive".into()));
-        }
+        let (norm, center) = head_frame(head, opts.scalp_area, opts.sides, opts.render_size)?;
         Ok(Self {
             guidance,
             prompt: prompt.to_string(),
             head_normals: head.vertex_normals(),
             head: head.clone(),
             norm,
-            center: 0.5 * (lo + hi),
+            center,
             opts,
             hair: StrandMesh::new(),
             topo: None,
@@ -158,7 +147,7 @@ impl HairGeometrySds {
 
     /// The prism radius for `strands` guide strands.
     pub fn radius(&self, strands: usize) -> f32 {
-        (self.opts.scalp_area / (std::f32::consts::PI * strands.max(1) as f32)).sqrt() * self.opts.radius_scale
+        prism_radius(self.opts.scalp_area, strands, self.opts.radius_scale)
     }
 
     /// The camera of step `step` (seeded per step).
@@ -172,23 +161,10 @@ impl HairGeometrySds {
         self.opts.render_size.unwrap_or_else(|| self.guidance.preferred_size())
     }
 
-    fn check_guides(guides: &StrandSet) -> Result<usize, GuideError> {
-        if guides.is_empty() {
-            return Err(GuideError::Input("no guide strands".into()));
-        }
-        let p = guides.strand_len(0);
-        guides.require_uniform(p).map_err(|e| GuideError::Input(format!("guide strands: {e}")))?;
-        guides.check_finite().map_err(|e| GuideError::Input(format!("guide strands: {e}")))?;
-        if p < 2 {
-            return Err(GuideError::Input("guide strands need at least 2 points".into()));
-        }
-        Ok(p)
-    }
-
     /// Renders the normal and depth passes of head + prismatized `guides` seen from `view`
     /// (a camera in the normalised head space).
     pub fn render(&mut self, guides: &StrandSet, view: &HeadView) -> Result<RenderedPasses, GuideError> {
-        let p = Self::check_guides(guides)?;
+        let p = check_guides(guides)?;
         let cfg = PrismConfig { sides: self.opts.sides, center: self.center };
         let w = self.radius(guides.num_strands());
         prismatize_into(guides.points(), p, Radius::Uniform(w), &cfg, &mut self.hair)?;
@@ -234,7 +210,7 @@ impl HairGeometrySds {
         grad_normal: &[f32],
         grad_depth: &[f32],
     ) -> Result<Vec<Vec3>, GuideError> {
-        let p = Self::check_guides(guides)?;
+        let p = check_guides(guides)?;
         let (positions, normals, faces) = self.scene();
         let nh = self.head.positions.len();
         let f = &passes.frame;
@@ -307,4 +283,48 @@ impl HairGeometrySds {
         });
         Ok(self.opts.depth_weight * d.loss + self.opts.normal_weight * n.loss)
     }
+}
+
+/// What both hair stages (geometry SDS and texture) need from the head before rendering it:
+/// its camera normalisation and its bounding-box centre (the DP reference centre), after
+/// checking the prism and render options they share.
+pub(crate) fn head_frame(
+    head: &TriMesh,
+    scalp_area: f32,
+    sides: usize,
+    render_size: Option<usize>,
+) -> Result<(HeadNormalization, Vec3), GuideError> {
+    let norm =
+        HeadNormalization::of_mesh(head).ok_or_else(|| GuideError::Input("head mesh is empty or degenerate".into()))?;
+    let (lo, hi) = head.bounds().expect("non-empty: checked by of_mesh");
+    if !(scalp_area > 0.0 && scalp_area.is_finite()) {
+        return Err(GuideError::Input(format!("scalp area {scalp_area} m² must be positive")));
+    }
+    if sides < 3 {
+        return Err(GuideError::Input(format!("prism sides {sides} must be at least 3")));
+    }
+    if render_size == Some(0) {
+        return Err(GuideError::Input("render size must be positive".into()));
+    }
+    Ok((norm, 0.5 * (lo + hi)))
+}
+
+/// The paper's prism radius √(A_scalp / (π N_s)) · `scale` for `strands` guide strands.
+pub(crate) fn prism_radius(scalp_area: f32, strands: usize, scale: f32) -> f32 {
+    (scalp_area / (std::f32::consts::PI * strands.max(1) as f32)).sqrt() * scale
+}
+
+/// Checks guide strands for rendering (non-empty, uniform, finite, ≥ 2 points) and returns
+/// the points per strand.
+pub(crate) fn check_guides(guides: &StrandSet) -> Result<usize, GuideError> {
+    if guides.is_empty() {
+        return Err(GuideError::Input("no guide strands".into()));
+    }
+    let p = guides.strand_len(0);
+    guides.require_uniform(p).map_err(|e| GuideError::Input(format!("guide strands: {e}")))?;
+    guides.check_finite().map_err(|e| GuideError::Input(format!("guide strands: {e}")))?;
+    if p < 2 {
+        return Err(GuideError::Input("guide strands need at least 2 points".into()));
+    }
+    Ok(p)
 }

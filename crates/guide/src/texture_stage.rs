@@ -158,37 +158,17 @@ impl HairTextureStage {
         opts: TextureStageOptions,
         device: &Device,
     ) -> Result<Self, GuideError> {
-        let norm = HeadNormalization::of_mesh(head)
-            .ok_or_else(|| GuideError::Input("head mesh is empty or degenerate".into()))?;
-        let (lo, hi) = head.bounds().expect("non-empty: checked by of_mesh");
-        if !(opts.scalp_area > 0.0 && opts.scalp_area.is_finite()) {
-            return Err(GuideError::Input(format!("scalp area {} m² must be positive", opts.scalp_area)));
-        }
-        if opts.sides < 3 {
-            return Err(GuideError::Input(format!("prism sides {} must be at least 3", opts.sides)));
-        }
-        if opts.render_size == Some(0) {
-            return Err(GuideError::Input("render size must be positive".into()));
-        }
+        let (norm, center) = crate::adapter::head_frame(head, opts.scalp_area, opts.sides, opts.render_size)?;
         if !(opts.learning_rate > 0.0 && opts.learning_rate.is_finite()) {
             return Err(GuideError::Input(format!("learning rate {} must be positive", opts.learning_rate)));
         }
         opts.msds.validate()?;
-        if guides.is_empty() {
-            return Err(GuideError::Input("no guide strands".into()));
-        }
-        let p = guides.strand_len(0);
-        guides.require_uniform(p).map_err(|e| GuideError::Input(format!("guide strands: {e}")))?;
-        if p < 2 {
-            return Err(GuideError::Input("guide strands need at least 2 points".into()));
-        }
+        let p = crate::adapter::check_guides(guides)?;
         let field = TextureField::new(&opts.field, DType::F32, device)?;
         let inputs = FieldInputs::new(&opts.field, guides, root_uv, DType::F32, device)?;
         let params = ParamsAdamW { lr: opts.learning_rate, weight_decay: 0.0, ..Default::default() };
         let optimiser = AdamW::new(field.vars(), params)?;
-        let center = 0.5 * (lo + hi);
-        let radius =
-            (opts.scalp_area / (std::f32::consts::PI * guides.num_strands() as f32)).sqrt() * opts.radius_scale;
+        let radius = crate::adapter::prism_radius(opts.scalp_area, guides.num_strands(), opts.radius_scale);
         let mut hair = StrandMesh::new();
         prismatize_into(
             guides.points(),
