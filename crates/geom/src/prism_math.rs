@@ -409,14 +409,7 @@ impl<T: Real> Frames<T> {
     /// Frame `j` as a struct.
     #[inline(always)]
     pub fn get(&self, j: usize) -> Frame<T> {
-        Frame {
-            u: V3::new(self.ux[j], self.uy[j], self.uz[j]),
-            n: V3::new(self.nx[j], self.ny[j], self.nz[j]),
-            inv_d: self.inv_d[j],
-            inv_m: self.inv_m[j],
-            r: V3::new(self.rx[j], self.ry[j], self.rz[j]),
-            r_live: self.r_live[j],
-        }
+        self.rows().get(j)
     }
 
     #[inline(always)]

@@ -557,17 +557,7 @@ fn resolve(clip: &[Vec4], faces: &[[u32; 3]], width: usize, height: usize, zbuf:
 /// b ∝ r0 × r1, which needs no division by any w_j and is valid for triangles with a vertex
 /// behind the eye (clipped by the rasteriser). A degenerate system gives (⅓, ⅓, ⅓).
 pub fn perspective_barycentrics(c: [Vec4; 3], px: f32, py: f32) -> ([f32; 3], f32) {
-    let (x, y) = (px as f64, py as f64);
-    let r0 = DVec3::new(
-        c[0].x as f64 - x * c[0].w as f64,
-        c[1].x as f64 - x * c[1].w as f64,
-        c[2].x as f64 - x * c[2].w as f64,
-    );
-    let r1 = DVec3::new(
-        c[0].y as f64 - y * c[0].w as f64,
-        c[1].y as f64 - y * c[1].w as f64,
-        c[2].y as f64 - y * c[2].w as f64,
-    );
+    let (r0, r1) = system_rows(c, px, py);
     let q = r0.cross(r1);
     let sum = q.x + q.y + q.z;
     let b = q / sum;
@@ -577,6 +567,19 @@ pub fn perspective_barycentrics(c: [Vec4; 3], px: f32, py: f32) -> ([f32; 3], f3
     }
     let z = b.dot(DVec3::new(c[0].z as f64, c[1].z as f64, c[2].z as f64)) / w;
     ([b.x as f32, b.y as f32, b.z as f32], z as f32)
+}
+
+/// The first two rows of the barycentric system M b = (0, 0, 1) for NDC point (px, py):
+/// (x_j − px w_j) and (y_j − py w_j), in f64.
+fn system_rows(c: [Vec4; 3], px: f32, py: f32) -> (DVec3, DVec3) {
+    let row = |s: f64, k: fn(&Vec4) -> f32| {
+        DVec3::new(
+            k(&c[0]) as f64 - s * c[0].w as f64,
+            k(&c[1]) as f64 - s * c[1].w as f64,
+            k(&c[2]) as f64 - s * c[2].w as f64,
+        )
+    };
+    (row(px as f64, |v| v.x), row(py as f64, |v| v.y))
 }
 
 /// Backward of [`rasterize`]: given dL/d(b0, b1) per pixel, returns dL/dclip per vertex.
@@ -622,17 +625,8 @@ pub fn rasterize_backward(
 
 /// dL/dclip of the three vertices for one pixel (see [`rasterize_backward`]).
 pub(crate) fn bary_backward(c: [Vec4; 3], px: f32, py: f32, g: [f32; 2]) -> Option<[Vec4; 3]> {
+    let (r0, r1) = system_rows(c, px, py);
     let (px, py) = (px as f64, py as f64);
-    let r0 = DVec3::new(
-        c[0].x as f64 - px * c[0].w as f64,
-        c[1].x as f64 - px * c[1].w as f64,
-        c[2].x as f64 - px * c[2].w as f64,
-    );
-    let r1 = DVec3::new(
-        c[0].y as f64 - py * c[0].w as f64,
-        c[1].y as f64 - py * c[1].w as f64,
-        c[2].y as f64 - py * c[2].w as f64,
-    );
     let r2 = DVec3::ONE;
     // M has rows r0, r1, r2. M⁻¹ = adj(M) / det, whose columns are the cross products of rows.
     let c0 = r1.cross(r2);
