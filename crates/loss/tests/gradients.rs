@@ -4,9 +4,11 @@
 use glam::Vec3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use strandhead_geom::sdf::SdfGrid;
 use strandhead_geom::{stats, StrandSet};
 use strandhead_loss::*;
+
+mod support;
+use support::sphere_grid;
 
 /// Wavy random-walk strands near the origin with 2..=max_len points, segments ~1 cm.
 fn random_strands(rng: &mut ChaCha8Rng, n: usize, min_len: usize, max_len: usize) -> StrandSet {
@@ -137,22 +139,6 @@ fn l_cur_per_strand_gradient_matches_fd() {
     // Target in the middle so some strands are above it and some below.
     let f = |s: &StrandSet, g: &mut [Vec3]| l_cur_per_strand(s, 0.3, 1.5, g);
     check_fd(&s, &f, &all_points(&s), 1e-5, 2e-3, 1e-4);
-}
-
-/// An exact-sphere SDF sampled on a grid (radius r at the origin).
-fn sphere_grid(r: f32, cell: f32, half: f32) -> SdfGrid {
-    let n = (2.0 * half / cell).round() as usize + 1;
-    let origin = Vec3::splat(-half);
-    let mut values = Vec::with_capacity(n * n * n);
-    for k in 0..n {
-        for j in 0..n {
-            for i in 0..n {
-                let p = origin + Vec3::new(i as f32, j as f32, k as f32) * cell;
-                values.push(p.length() - r);
-            }
-        }
-    }
-    SdfGrid { origin, cell, dims: [n, n, n], values, exact_band: half }
 }
 
 #[test]

@@ -4,23 +4,11 @@
 use glam::Vec3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use strandhead_geom::sdf::SdfGrid;
 use strandhead_geom::{stats, StrandSet};
 use strandhead_loss::*;
 
-fn sphere_grid(r: f32, cell: f32, half: f32) -> SdfGrid {
-    let n = (2.0 * half / cell).round() as usize + 1;
-    let origin = Vec3::splat(-half);
-    let mut values = Vec::with_capacity(n * n * n);
-    for k in 0..n {
-        for j in 0..n {
-            for i in 0..n {
-                values.push((origin + Vec3::new(i as f32, j as f32, k as f32) * cell).length() - r);
-            }
-        }
-    }
-    SdfGrid { origin, cell, dims: [n, n, n], values, exact_band: half }
-}
+mod support;
+use support::sphere_grid;
 
 /// Strands rooted on a sphere of radius `r`, growing tangentially with noise, so that half
 /// of each strand dips into the sphere.
