@@ -40,7 +40,22 @@ fn main() {
                 times.push(t.elapsed().as_secs_f64() * 1e3);
             }
             times.sort_by(f64::total_cmp);
-            println!("{{\"hidden\":{hidden},\"layers\":{layers},\"skip\":{skip},\"params\":{},\"fwd_bwd_ms_median\":{:.2},\"min\":{:.2}}}", cfg.num_parameters(), times[15], times[0]);
+            // The hand-written path on the same latents, 30 runs interleaved after the candle ones.
+            let block: usize =
+                std::env::var("FAST_BLOCK").ok().and_then(|v| v.parse().ok()).unwrap_or(strandhead_codec::fast::BLOCK);
+            let fast = strandhead_codec::fast::FastDecoder::<f32>::from_codec(&codec).unwrap().with_block(block);
+            let zh = z.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            let (mut pts, mut gz, mut tape) = (Vec::new(), Vec::new(), strandhead_codec::fast::DecoderTape::new());
+            let mut ftimes = Vec::new();
+            for _ in 0..30 {
+                let t = Instant::now();
+                fast.forward(&zh, &mut pts, &mut tape).unwrap();
+                let g: Vec<f32> = pts.iter().map(|p| 2.0 * p / pts.len() as f32).collect();
+                fast.backward(&mut tape, &g, &mut gz).unwrap();
+                ftimes.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+            ftimes.sort_by(f64::total_cmp);
+            println!("{{\"hidden\":{hidden},\"layers\":{layers},\"skip\":{skip},\"params\":{},\"fwd_bwd_ms_median\":{:.2},\"min\":{:.2},\"fast_median\":{:.2},\"fast_min\":{:.2}}}", cfg.num_parameters(), times[15], times[0], ftimes[15], ftimes[0]);
         }
         "train" => {
             let steps: usize = a[5].parse().unwrap();

@@ -21,6 +21,7 @@
 
 pub mod corpus;
 mod error;
+pub mod fast;
 pub mod frame;
 pub mod loss;
 pub mod model;

@@ -380,6 +380,14 @@ pub fn tensor_to_displacements(t: &Tensor, length_scale: f32) -> Result<Vec<f32>
 /// from segment-major displacements.
 pub fn local_points_tensor(disp: &[f32], dtype: DType) -> Result<Tensor, CodecError> {
     let n = disp.len() / STRAND_DIM;
+    let v = local_points_host(disp);
+    Ok(Tensor::from_vec(v, (n, 3, SEGMENTS), &Device::Cpu)?.to_dtype(dtype)?)
+}
+
+/// Root-local points in metres, `N × 297` component-major floats (root excluded), from
+/// segment-major displacements: the layout of [`crate::fast::FastDecoder`]'s output.
+pub fn local_points_host(disp: &[f32]) -> Vec<f32> {
+    let n = disp.len() / STRAND_DIM;
     let mut v = vec![0f32; n * STRAND_DIM];
     for i in 0..n {
         let src = &disp[i * STRAND_DIM..(i + 1) * STRAND_DIM];
@@ -392,7 +400,7 @@ pub fn local_points_tensor(disp: &[f32], dtype: DType) -> Result<Tensor, CodecEr
             }
         }
     }
-    Ok(Tensor::from_vec(v, (n, 3, SEGMENTS), &Device::Cpu)?.to_dtype(dtype)?)
+    v
 }
 
 /// Roots `(N, 3)` and frames `(N, 3, 3)` (rows T, B, N) as tensors for

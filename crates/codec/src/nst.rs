@@ -8,9 +8,10 @@
 //! codec encoder's latents of the target strands); [`NstKind::Fourier`] produces it with a
 //! small conv net from a Fourier positional encoding of the UV grid, as in the paper.
 
+use crate::fast::{DecoderTape, FastDecoder};
 use crate::frame::{check_frames, to_local, RootFrame};
-use crate::loss::{strand_loss, target_oc, LossWeights};
-use crate::model::{local_points_tensor, StrandCodec};
+use crate::loss::{fit_loss_host, strand_loss, target_oc, HostTarget, LossWeights};
+use crate::model::{local_points_host, local_points_tensor, StrandCodec};
 use crate::train::{error_stats, scheduled_lr, ErrorStats};
 use crate::CodecError;
 use candle_core::{DType, Device, Tensor, Var};
@@ -185,7 +186,15 @@ impl Bilinear {
 
     /// Samples a host map (`R² × C` floats) at the UVs: `N × C` floats.
     pub fn sample_host(&self, map: &[f32], channels: usize) -> Vec<f32> {
-        let mut out = vec![0f32; self.host.len() * channels];
+        let mut out = Vec::new();
+        self.sample_host_into(map, channels, &mut out);
+        out
+    }
+
+    /// [`Bilinear::sample_host`] into a reused buffer (resized to `N × C`).
+    pub fn sample_host_into(&self, map: &[f32], channels: usize, out: &mut Vec<f32>) {
+        out.clear();
+        out.resize(self.host.len() * channels, 0.0);
         for (i, (idx, w)) in self.host.iter().enumerate() {
             let o = &mut out[i * channels..(i + 1) * channels];
             for k in 0..4 {
@@ -195,7 +204,62 @@ impl Bilinear {
                 }
             }
         }
-        out
+    }
+
+    /// The backward of [`Bilinear::sample_host`]: `dL/dmap` (`R² × C`, overwritten) from
+    /// `dL/dz` (`N × C`), each root's gradient scattered onto its four texels with its
+    /// weights, in root order (deterministic).
+    pub fn scatter_host(&self, grad_z: &[f32], channels: usize, grad_map: &mut [f32]) {
+        grad_map.iter_mut().for_each(|g| *g = 0.0);
+        for (i, (idx, w)) in self.host.iter().enumerate() {
+            let src = &grad_z[i * channels..(i + 1) * channels];
+            for k in 0..4 {
+                let dst = &mut grad_map[idx[k] as usize * channels..(idx[k] as usize + 1) * channels];
+                for c in 0..channels {
+                    dst[c] += w[k] * src[c];
+                }
+            }
+        }
+    }
+
+    /// Number of sampled UVs.
+    pub fn len(&self) -> usize {
+        self.host.len()
+    }
+
+    /// True when no UV is sampled.
+    pub fn is_empty(&self) -> bool {
+        self.host.is_empty()
+    }
+}
+
+/// Adam on a host parameter vector, with candle's `AdamW` defaults (β = 0.9, 0.999,
+/// ε = 1e-8, bias-corrected) and no weight decay.
+#[derive(Clone, Debug)]
+pub struct HostAdam {
+    m: Vec<f32>,
+    v: Vec<f32>,
+    t: i32,
+}
+
+impl HostAdam {
+    /// Zero moments for `len` parameters.
+    pub fn new(len: usize) -> HostAdam {
+        HostAdam { m: vec![0.0; len], v: vec![0.0; len], t: 0 }
+    }
+
+    /// One step with learning rate `lr`.
+    pub fn step(&mut self, params: &mut [f32], grad: &[f32], lr: f64) {
+        let (b1, b2, eps) = (0.9f64, 0.999f64, 1e-8f64);
+        self.t += 1;
+        let c1 = 1.0 - b1.powi(self.t);
+        let c2 = 1.0 - b2.powi(self.t);
+        let (step, b1, b2, c2, eps) = ((lr / c1) as f32, b1 as f32, b2 as f32, c2 as f32, eps as f32);
+        for (((p, g), m), v) in params.iter_mut().zip(grad).zip(&mut self.m).zip(&mut self.v) {
+            *m = b1 * *m + (1.0 - b1) * g;
+            *v = b2 * *v + (1.0 - b2) * g * g;
+            *p -= step * *m / ((*v / c2).sqrt() + eps);
+        }
     }
 }
 
@@ -514,6 +578,24 @@ pub fn fit_nst(
         Ok(error_stats(&disp, &rec))
     };
     let initial = eval(&gen.map()?)?;
+    if let Generator::Direct(var) = &gen {
+        // The direct map runs on the hand-written decoder and loss (src/fast.rs,
+        // loss::fit_loss_host): same function and gradients as the candle graph below,
+        // several times faster per step.
+        let mut map = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+        let (steps_done, curve) = fit_direct_fast(&codec, &bil, &disp, &mut map, cfg, start, &mut progress)?;
+        return finish_fit(
+            &codec,
+            Nst { resolution: r, channels: c, map },
+            uvs,
+            &roots,
+            frames,
+            &disp,
+            cfg,
+            start,
+            FitRun { steps_done, initial, curve },
+        );
+    }
     let params = ParamsAdamW { lr: cfg.lr, weight_decay: 0.0, ..ParamsAdamW::default() };
     let mut opt = AdamW::new(gen.vars(), params)?;
     let mut curve = Vec::new();
@@ -548,41 +630,116 @@ pub fn fit_nst(
     }
     let map = gen.map()?.detach().flatten_all()?.to_vec1::<f32>()?;
     let nst = Nst { resolution: r, channels: c, map };
-    let decoded = nst.decode(&codec, uvs, &roots, frames)?;
+    finish_fit(&codec, nst, uvs, &roots, frames, &disp, cfg, start, FitRun { steps_done, initial, curve })
+}
+
+/// What the optimisation loop of a fit hands to [`finish_fit`].
+struct FitRun {
+    steps_done: usize,
+    initial: ErrorStats,
+    curve: Vec<FitStep>,
+}
+
+/// Decodes the fitted map through the public decode path and measures its error.
+#[allow(clippy::too_many_arguments)]
+fn finish_fit(
+    codec: &StrandCodec,
+    nst: Nst,
+    uvs: &[Vec2],
+    roots: &[Vec3],
+    frames: &[RootFrame],
+    disp: &[f32],
+    cfg: &FitConfig,
+    start: Instant,
+    run: FitRun,
+) -> Result<(Nst, FitReport), CodecError> {
+    let decoded = nst.decode(codec, uvs, roots, frames)?;
     // Final error on world strands, through the public decode path.
     let (_, dec_disp) = to_local(&decoded, frames)?;
-    let final_error = error_stats(&disp, &dec_disp);
+    let final_error = error_stats(disp, &dec_disp);
     let report = FitReport {
         config: cfg.clone(),
-        strands: n,
-        steps_done,
+        strands: roots.len(),
+        steps_done: run.steps_done,
         seconds: start.elapsed().as_secs_f64(),
-        initial,
+        initial: run.initial,
         final_error,
-        curve,
+        curve: run.curve,
     };
     Ok((nst, report))
 }
 
-/// A latent map's decoder with gradients, for optimising the map under losses computed
-/// elsewhere (on the host): [`NstDecoder::forward`] decodes the world points of every root
-/// and keeps the autograd graph; [`NstDecoder::backward`] takes `dL/dpoints` (one vector per
-/// point, roots included and ignored: they are fixed) and returns `dL/dmap`, by
-/// back-propagating `Σ points · grad` through the decoder and the bilinear sampling.
-pub struct NstDecoder {
-    codec: StrandCodec,
-    bil: Bilinear,
-    roots: Tensor,
-    frames: Tensor,
-    resolution: usize,
-    channels: usize,
-    strands: usize,
+/// Adam on a direct latent map with the hand-written decoder and L_fit (bilinear sample →
+/// [`FastDecoder`] → [`fit_loss_host`] and back). Returns the steps run and the logged curve.
+fn fit_direct_fast(
+    codec: &StrandCodec,
+    bil: &Bilinear,
+    disp: &[f32],
+    map: &mut [f32],
+    cfg: &FitConfig,
+    start: Instant,
+    progress: &mut impl FnMut(&str),
+) -> Result<(usize, Vec<FitStep>), CodecError> {
+    let c = codec.latent_dim();
+    let fast = FastDecoder::<f32>::from_codec(codec)?;
+    let target = HostTarget::new(local_points_host(disp), &cfg.loss);
+    let mut adam = HostAdam::new(map.len());
+    let (mut z, mut pts, mut gpts, mut gz) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut gmap = vec![0f32; map.len()];
+    let mut tape = DecoderTape::new();
+    let mut curve = Vec::new();
+    let mut steps_done = 0;
+    for step in 0..cfg.steps {
+        if start.elapsed().as_secs_f64() > cfg.max_seconds {
+            break;
+        }
+        bil.sample_host_into(map, c, &mut z);
+        fast.forward(&z, &mut pts, &mut tape)?;
+        let terms = fit_loss_host(&pts, &target, &cfg.loss, &mut gpts);
+        if !terms.total.is_finite() {
+            return Err(CodecError::Diverged("NST fit"));
+        }
+        fast.backward(&mut tape, &gpts, &mut gz)?;
+        bil.scatter_host(&gz, c, &mut gmap);
+        adam.step(map, &gmap, scheduled_lr(cfg.lr, &cfg.lr_drops, step, cfg.steps));
+        steps_done = step + 1;
+        if step % cfg.log_every.max(1) == 0 || steps_done == cfg.steps {
+            let p = FitStep {
+                step,
+                seconds: start.elapsed().as_secs_f64(),
+                loss: terms.total,
+                position_mm: terms.position * cfg.loss.position_unit * 1000.0,
+            };
+            progress(&format!(
+                "fit step {:>4}  {:>5.1}s  L_fit {:.4}  point err {:.3} mm",
+                p.step, p.seconds, p.loss, p.position_mm
+            ));
+            curve.push(p);
+        }
+    }
+    Ok((steps_done, curve))
 }
 
-/// One forward pass of [`NstDecoder`]: the decoded points on the host and the graph.
+/// A latent map's decoder with gradients, for optimising the map under losses computed
+/// elsewhere (on the host): [`NstDecoder::forward`] decodes the world points of every root
+/// and keeps what the backward needs; [`NstDecoder::backward`] takes `dL/dpoints` (one
+/// vector per point, roots included and ignored: they are fixed) and returns `dL/dmap`.
+/// Runs on the hand-written decoder ([`FastDecoder`]): bilinear sample → decoder → root
+/// frame rotation + root offset, and the transposes of those steps in reverse.
+pub struct NstDecoder {
+    fast: FastDecoder<f32>,
+    bil: Bilinear,
+    roots: Vec<Vec3>,
+    frames: Vec<RootFrame>,
+    resolution: usize,
+    channels: usize,
+    /// Tapes returned by [`NstDecoder::backward`], reused by the next forward.
+    spare: std::sync::Mutex<Vec<DecoderTape<f32>>>,
+}
+
+/// One forward pass of [`NstDecoder`]: the decoded strands and the decoder's tape.
 pub struct DecodedMap {
-    var: Var,
-    points: Tensor,
+    tape: DecoderTape<f32>,
     /// The decoded world strands (100 points each, root first, in root order).
     pub strands: StrandSet,
 }
@@ -600,16 +757,15 @@ impl NstDecoder {
         if uvs.len() != roots.len() {
             return Err(CodecError::Mismatch { what: "root uvs", expected: roots.len(), got: uvs.len() });
         }
-        let codec = codec.detached().to_dtype(DType::F32)?;
-        let (roots_t, frames_t) = crate::model::frames_tensors(roots, frames, DType::F32)?;
+        check_frames(frames, roots.len())?;
         Ok(NstDecoder {
+            fast: FastDecoder::from_codec(codec)?,
             bil: Bilinear::new(uvs, resolution, DType::F32)?,
             channels: codec.latent_dim(),
-            codec,
-            roots: roots_t,
-            frames: frames_t,
+            roots: roots.to_vec(),
+            frames: frames.to_vec(),
             resolution,
-            strands: roots.len(),
+            spare: std::sync::Mutex::new(Vec::new()),
         })
     }
 
@@ -625,47 +781,72 @@ impl NstDecoder {
         Ok(())
     }
 
-    /// Decodes every root's strand from `map`, keeping the graph for [`NstDecoder::backward`].
-    pub fn forward(&self, map: &[f32]) -> Result<DecodedMap, CodecError> {
+    /// World strands from local points (`N × 297` component-major): `root + x T + y B + z N`.
+    fn to_world(&self, local: &[f32]) -> Result<StrandSet, CodecError> {
+        use crate::frame::{POINTS, SEGMENTS};
+        let mut pts = Vec::with_capacity(self.roots.len() * POINTS);
+        for (i, (root, f)) in self.roots.iter().zip(&self.frames).enumerate() {
+            let p = &local[i * 3 * SEGMENTS..(i + 1) * 3 * SEGMENTS];
+            pts.push(*root);
+            for j in 0..SEGMENTS {
+                pts.push(*root + f.t * p[j] + f.b * p[SEGMENTS + j] + f.n * p[2 * SEGMENTS + j]);
+            }
+        }
+        StrandSet::from_uniform(pts, POINTS).map_err(|e| CodecError::Strands(format!("decoded strands: {e}")))
+    }
+
+    fn decode_with(&self, map: &[f32], tape: &mut DecoderTape<f32>) -> Result<StrandSet, CodecError> {
         self.check(map)?;
-        let var = Var::from_slice(map, (self.resolution * self.resolution, self.channels), &Device::Cpu)?;
-        let z = self.bil.sample(var.as_tensor())?;
-        let points = self.codec.decode_world(&z, &self.roots, &self.frames)?; // (N, 100, 3)
-        let flat = points.flatten_all()?.to_vec1::<f32>()?;
-        let pts: Vec<Vec3> = flat.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect();
-        let strands = StrandSet::from_uniform(pts, crate::frame::POINTS)
-            .map_err(|e| CodecError::Strands(format!("decoded strands: {e}")))?;
-        Ok(DecodedMap { var, points, strands })
+        let z = self.bil.sample_host(map, self.channels);
+        let mut local = Vec::new();
+        self.fast.forward(&z, &mut local, tape)?;
+        self.to_world(&local)
+    }
+
+    /// Decodes every root's strand from `map`, keeping what [`NstDecoder::backward`] needs.
+    pub fn forward(&self, map: &[f32]) -> Result<DecodedMap, CodecError> {
+        let mut tape = self.spare.lock().ok().and_then(|mut v| v.pop()).unwrap_or_default();
+        let strands = self.decode_with(map, &mut tape)?;
+        Ok(DecodedMap { tape, strands })
     }
 
     /// `dL/dmap` (`resolution² × latent` floats) for `dL/dpoints` = `grad` (one per decoded
     /// point, strand-major).
     pub fn backward(&self, decoded: DecodedMap, grad: &[Vec3]) -> Result<Vec<f32>, CodecError> {
-        let n = self.strands * crate::frame::POINTS;
+        use crate::frame::{POINTS, SEGMENTS};
+        let n = self.roots.len() * POINTS;
         if grad.len() != n {
             return Err(CodecError::Mismatch { what: "point gradients", expected: n, got: grad.len() });
         }
-        let g: Vec<f32> = grad.iter().flat_map(|v| v.to_array()).collect();
-        let g = Tensor::from_vec(g, decoded.points.dims(), &Device::Cpu)?;
-        let total = (&decoded.points * &g)?.sum_all()?;
-        let grads = total.backward()?;
-        let gm = match grads.get(decoded.var.as_tensor()) {
-            Some(t) => t.flatten_all()?.to_vec1::<f32>()?,
-            // No path from the map to the points (no strands): the gradient is zero.
-            None => vec![0.0; self.map_len()],
-        };
+        // World → local: dL/d(x, y, z) = (T · g, B · g, N · g); the root's gradient is dropped.
+        let mut local = vec![0f32; self.roots.len() * 3 * SEGMENTS];
+        for (i, f) in self.frames.iter().enumerate() {
+            let l = &mut local[i * 3 * SEGMENTS..(i + 1) * 3 * SEGMENTS];
+            for j in 0..SEGMENTS {
+                let g = grad[i * POINTS + j + 1];
+                l[j] = f.t.dot(g);
+                l[SEGMENTS + j] = f.b.dot(g);
+                l[2 * SEGMENTS + j] = f.n.dot(g);
+            }
+        }
+        let mut tape = decoded.tape;
+        let mut gz = Vec::new();
+        self.fast.backward(&mut tape, &local, &mut gz)?;
+        let mut gm = vec![0f32; self.map_len()];
+        self.bil.scatter_host(&gz, self.channels, &mut gm);
+        if let Ok(mut v) = self.spare.lock() {
+            v.push(tape);
+        }
         Ok(gm)
     }
 
     /// Decodes without a graph.
     pub fn decode(&self, map: &[f32]) -> Result<StrandSet, CodecError> {
-        self.check(map)?;
-        let z = self.bil.sample_host(map, self.channels);
-        let z = Tensor::from_vec(z, (self.strands, self.channels), &Device::Cpu)?;
-        let points = self.codec.decode_world(&z, &self.roots, &self.frames)?;
-        let flat = points.flatten_all()?.to_vec1::<f32>()?;
-        let pts: Vec<Vec3> = flat.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect();
-        StrandSet::from_uniform(pts, crate::frame::POINTS)
-            .map_err(|e| CodecError::Strands(format!("decoded strands: {e}")))
+        let mut tape = self.spare.lock().ok().and_then(|mut v| v.pop()).unwrap_or_default();
+        let out = self.decode_with(map, &mut tape);
+        if let Ok(mut v) = self.spare.lock() {
+            v.push(tape);
+        }
+        out
     }
 }
