@@ -95,7 +95,10 @@ pub fn densify(head: &dyn HeadSurface, guides: &Guides, count: usize, seed: u64)
             let scale = rng.gen_range(0.93f32..1.0);
             let n1 = root.normal.any_orthonormal_vector();
             let n2 = root.normal.cross(n1);
-            let amp = 0.0015 * rng.gen_range(0.3f32..1.0);
+            // The wobble is a few per cent of the strand's length, at most 1.5 mm: on a 1 cm
+            // buzz cut 1.5 mm turned copies 10° off their guide, and crossing strands showed
+            // the skin between them as speckles.
+            let amp = (0.0015f32).min(0.06 * lengths[g0]) * rng.gen_range(0.3f32..1.0);
             let (a, b) = (rng.gen_range(-1.0f32..1.0), rng.gen_range(-1.0f32..1.0));
             let ph = rng.gen_range(0.0f32..6.3);
             let mut pts: Vec<Vec3> = acc

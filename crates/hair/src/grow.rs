@@ -225,9 +225,18 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
             if c != i && params.clump_strength > 0.0 {
                 let centre = &centrelines[c];
                 let offset = roots[i].position - roots[c].position;
+                // Only strands that go the same way gather: a clump centre across the
+                // parting (or across the whorl) hangs on the other side of the head, and
+                // pulling toward it dragged tips through the jaw, where the push-out threw
+                // them sideways (hooks under the bob's hem).
+                let len = polyline_length(&line).max(1e-4);
+                let dev =
+                    line.iter().zip(centre).map(|(a, b)| ((*a - line[0]) - (*b - centre[0])).length()).sum::<f32>()
+                        / FINE as f32;
+                let agree = 1.0 - smoothstep(0.1 * len, 0.2 * len, dev);
                 for (j, p) in line.iter_mut().enumerate() {
                     let t = j as f32 / (FINE - 1) as f32;
-                    let a = params.clump_strength * t.powf(params.clump_profile);
+                    let a = agree * params.clump_strength * t.powf(params.clump_profile);
                     // Gather toward the centre strand, keeping a little of the root offset so
                     // the clump keeps some width.
                     let target = centre[j] + offset * 0.25 * (1.0 - t);
@@ -628,9 +637,12 @@ impl<'a> Grower<'a> {
             }
             Flow::Up => {
                 let mut d = root.normal + Vec3::Y * 0.45 + Vec3::NEG_Z * 0.2;
-                if self.p.strip_half_width.is_some() {
+                if let Some(hw) = self.p.strip_half_width {
+                    // A fin, not a slab: hair from the strip's edges leans in toward the
+                    // midline as it rises (the scalp normal there leans out), so from the
+                    // front the crest narrows to about a third of the strip's width.
                     d = root.normal + Vec3::Y * 0.6 + Vec3::NEG_Z * 0.1;
-                    d.x *= 0.3;
+                    d.x = d.x * 0.3 - 0.9 * (p.x - c.x) / hw;
                 }
                 d
             }

@@ -167,6 +167,10 @@ impl StyleParams {
                 // The short strand's wave lies in the scalp's tangent plane: a round helix
                 // dips toward the skin by its radius, and pushing those turns back out flattens them.
                 p.curl_roundness = 0.2;
+                // The class's curvature (C 0.02 is 2 rad of turning over a 1 cm strand) as a
+                // fine ripple (±0.5 mm, ±17°) rather than an S of ±2.8 mm that swings ±50°:
+                // those crossed their neighbours and the skin showed through as speckles.
+                p.coil = 0.1;
             }
             Style::Crew => {
                 p.side_length = 0.45;
@@ -191,8 +195,12 @@ impl StyleParams {
                 p.bend = 0.1;
                 p.gravity = 0.0;
                 p.side_length = 0.85;
+                // Spiked crest: clumps gather early and stand at their own heights, so the
+                // top is ragged instead of a flat-topped block.
                 p.clump_size = 16;
-                p.clump_strength = 0.6;
+                p.clump_strength = 0.75;
+                p.clump_profile = 1.0;
+                p.clump_length_spread = 0.12;
                 p.noise = 0.05;
                 p.strip_half_width = Some(0.022);
             }
