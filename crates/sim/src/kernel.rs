@@ -17,7 +17,7 @@ use std::ops::{Add, AddAssign, Mul, Sub, SubAssign};
 use strandhead_geom::sdf::SdfGrid;
 
 /// Strands per group.
-pub(crate) const LANES: usize = 4;
+pub(crate) const LANES: usize = 8;
 
 /// One value per lane.
 pub(crate) type Lanes = [f32; LANES];
@@ -25,6 +25,14 @@ pub(crate) type Lanes = [f32; LANES];
 #[inline(always)]
 fn map(f: impl Fn(usize) -> f32) -> Lanes {
     std::array::from_fn(f)
+}
+
+/// Per lane: `then[l]` where `a[l] > t`, else `other`. The chains compute every lane's
+/// quotient or root first and select after (a lane that is not taken may hold NaN or ∞,
+/// harmlessly): a branch per lane would keep the compiler from vectorising them.
+#[inline(always)]
+fn select_gt(a: Lanes, t: f32, then: Lanes, other: f32) -> Lanes {
+    map(|l| if a[l] > t { then[l] } else { other })
 }
 
 /// [`LANES`] 3-vectors, one per lane, stored by component.
@@ -156,6 +164,8 @@ pub(crate) struct StepCtx<'a> {
     pub sdf: &'a SdfGrid,
     /// The collision early-out (see [`collide`]); `None` queries the grid every time.
     pub skip: Option<&'a SdfSkip>,
+    /// Use the AVX build of the kernel where the CPU has it (see [`substep_group`]).
+    pub simd: bool,
 }
 
 /// Per-thread scratch space (reused, so a substep allocates nothing).
@@ -167,7 +177,30 @@ pub(crate) struct Scratch {
 }
 
 /// One substep of one group of strands.
+///
+/// On x86-64 CPUs with AVX the same code is compiled a second time with AVX enabled
+/// (chosen at run time): eight lanes are then one 256-bit register instead of two 128-bit
+/// ones, which halves the instructions of the latency-bound chains. Rust never contracts a
+/// multiply and an add into an FMA, and AVX's add, multiply, divide and square root round
+/// exactly like SSE's, so both versions give the same bits (a test runs the generic one).
 pub(crate) fn substep_group(g: &Group, s: &mut GroupState, c: &StepCtx, w: &mut Scratch) {
+    #[cfg(target_arch = "x86_64")]
+    if c.simd && std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the running CPU supports AVX (checked just above), the only requirement
+        // of calling a function compiled with it.
+        return unsafe { substep_group_avx(g, s, c, w) };
+    }
+    substep_group_generic(g, s, c, w)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn substep_group_avx(g: &Group, s: &mut GroupState, c: &StepCtx, w: &mut Scratch) {
+    substep_group_generic(g, s, c, w)
+}
+
+#[inline(always)]
+fn substep_group_generic(g: &Group, s: &mut GroupState, c: &StepCtx, w: &mut Scratch) {
     let n = g.rest.len();
     if n == 0 {
         return;
@@ -193,7 +226,7 @@ pub(crate) fn substep_group(g: &Group, s: &mut GroupState, c: &StepCtx, w: &mut 
     for j in 1..n {
         let t = x[j] - x[j - 1];
         let tl2 = t.dot(t);
-        let inv = map(|l| if tl2[l] > 1e-24 { 1.0 / tl2[l] } else { 0.0 });
+        let inv = select_gt(tl2, 1e-24, map(|l| 1.0 / tl2[l]), 0.0);
         let rel = wind - v[j];
         let along = rel.dot(t);
         let perp = rel - t * map(|l| along[l] * inv[l]);
@@ -226,14 +259,8 @@ pub(crate) fn substep_group(g: &Group, s: &mut GroupState, c: &StepCtx, w: &mut 
             let l2 = d.dot(d);
             let rl = &g.rest_len[j];
             let a = &g.active[j];
-            let f = map(|l| {
-                if l2[l] > 1e-24 {
-                    let len = l2[l].sqrt();
-                    (len - rl[l]) / len * a[l]
-                } else {
-                    0.0
-                }
-            });
+            let len = map(|l| l2[l].sqrt());
+            let f = select_gt(l2, 1e-24, map(|l| (len[l] - rl[l]) / len[l] * a[l]), 0.0);
             let corr = d * f;
             if j == 1 {
                 x[1] -= corr;
@@ -251,11 +278,19 @@ pub(crate) fn substep_group(g: &Group, s: &mut GroupState, c: &StepCtx, w: &mut 
         let d = x[j] - x[j - 1];
         let l2 = d.dot(d);
         let rl = &g.rest_len[j];
-        let f = map(|l| if l2[l] > 1e-24 { rl[l] / l2[l].sqrt() } else { 0.0 });
-        let ok = map(|l| if l2[l] > 1e-24 { 0.0 } else { 1.0 });
+        let f = select_gt(l2, 1e-24, map(|l| rl[l] / l2[l].sqrt()), 0.0);
+        let ok = select_gt(l2, 1e-24, [0.0; LANES], 1.0);
         x[j] = x[j - 1] + d * f + seg[j] * ok;
+        // The early-out test of `collide` for all lanes at once (the same arithmetic in
+        // the same order, so the same outcome); only lanes that fail it go point by point.
+        let q = (x[j] - zero.plus(c.pose.translation)).rotated(&c.inv_rot);
+        let dq = q - s.sdf_q[j];
+        let moved2 = dq.dot(dq);
+        let r = s.sdf_r[j];
         for l in 0..LANES {
-            if j < g.len[l] {
+            // NaN fails the test, as in `collide`.
+            let within_safe_radius = moved2[l] < r[l] * r[l];
+            if j < g.len[l] && !within_safe_radius {
                 let (q, dd) = (&mut s.sdf_q[j], &mut s.sdf_r[j]);
                 let mut p = x[j].lane(l);
                 let mut cq = q.lane(l);
@@ -377,7 +412,7 @@ fn collide(p: &mut Vec3, margin: f32, cache_q: &mut Vec3, cache_r: &mut f32, old
 }
 
 /// Radii within which a point is provably outside the head, from Lipschitz bounds of the
-/// head SDF grid's interpolant in blocks of [`SdfSkip::BLOCK`] cells.
+/// head SDF grid's interpolant in blocks of cells, at several block sizes.
 ///
 /// In one cell the trilinear interpolant's partial derivative along an axis is a convex
 /// combination of that axis' four node differences, so `|∇| ≤ |(max Δx, max Δy, max Δz)|
@@ -390,23 +425,37 @@ fn collide(p: &mut Vec3, margin: f32, cache_q: &mut Vec3, cache_r: &mut f32, old
 /// and points outside it use `√(L² + 1)`. A point with clearance `c` above its margin at
 /// `q` is then outside the margin within `min(c / L, block)` of `q`.
 ///
-/// A global bound would not do: the grid's sharp features (ears) reach bounds of 2.7 per
-/// cell, while the scalp, where hair rests, is close to 1.
+/// Every level's radius is proven on its own, so the largest of them holds. Small blocks
+/// give tight bounds near sharp features (ears reach 2.7 per cell, the scalp is close to 1;
+/// a single global bound was useless); large blocks let hair hanging centimetres away
+/// skip its look-ups for centimetres (with only 4-cell blocks, 1.1 cm on the head grid,
+/// 70 % of the look-ups left were of points more than 2 cm from the head, stopped by the
+/// block size rather than their clearance).
 #[derive(Clone, Debug)]
 pub(crate) struct SdfSkip {
     origin: Vec3,
-    block_m: f32,
-    blocks: [usize; 3],
-    lip: Vec<f32>,
+    /// Finest first; block edge [`SdfSkip::BLOCK`] `· 2^level` cells.
+    levels: Vec<SkipLevel>,
     /// For points outside the grid's box.
     lip_outside: f32,
     lo: Vec3,
     hi: Vec3,
 }
 
+/// One block size of [`SdfSkip`].
+#[derive(Clone, Debug)]
+struct SkipLevel {
+    block_m: f32,
+    blocks: [usize; 3],
+    /// Bound per block (over it and its neighbours, border rule applied).
+    lip: Vec<f32>,
+}
+
 impl SdfSkip {
-    /// Cells per block edge.
+    /// Cells per block edge at the finest level.
     pub const BLOCK: usize = 4;
+    /// Block sizes: `BLOCK`, `2 BLOCK`, … (each level halves the block count per axis).
+    pub const LEVELS: usize = 4;
 
     /// `None` when the grid is degenerate or holds a non-finite value (no early-out).
     pub fn new(g: &SdfGrid) -> Option<SdfSkip> {
@@ -420,7 +469,7 @@ impl SdfSkip {
         let b = Self::BLOCK;
         let blocks = [(nx - 1).div_ceil(b), (ny - 1).div_ceil(b), (nz - 1).div_ceil(b)];
         let at = |i: usize, j: usize, k: usize| g.values[i + nx * (j + ny * k)];
-        // Per block: the largest cell bound (cells with a corner above 0).
+        // Per finest block: the largest cell bound (cells with a corner above 0).
         let own: Vec<f32> = (0..blocks[0] * blocks[1] * blocks[2])
             .into_par_iter()
             .map(|bi| {
@@ -445,44 +494,36 @@ impl SdfSkip {
                 worst / g.cell * 1.001 + 1e-3
             })
             .collect();
-        let idx = |x: usize, y: usize, z: usize| x + blocks[0] * (y + blocks[1] * z);
-        let mut lip = vec![0f32; own.len()];
-        for z in 0..blocks[2] {
-            for y in 0..blocks[1] {
-                for x in 0..blocks[0] {
-                    let mut m = 0f32;
-                    for zz in z.saturating_sub(1)..(z + 2).min(blocks[2]) {
-                        for yy in y.saturating_sub(1)..(y + 2).min(blocks[1]) {
-                            for xx in x.saturating_sub(1)..(x + 2).min(blocks[0]) {
-                                m = m.max(own[idx(xx, yy, zz)]);
+        let global = own.iter().copied().fold(0.0, f32::max);
+        let mut levels = Vec::with_capacity(Self::LEVELS);
+        let (mut own, mut blocks, mut block_m) = (own, blocks, b as f32 * g.cell);
+        for level in 0..Self::LEVELS {
+            if level > 0 {
+                // Block (x, y, z) of this level covers blocks 2x..2x+1 (and y, z) of the last.
+                let coarse = blocks.map(|n| n.div_ceil(2));
+                let fine = |x: usize, y: usize, z: usize| own[x + blocks[0] * (y + blocks[1] * z)];
+                let mut pooled = vec![0f32; coarse[0] * coarse[1] * coarse[2]];
+                for z in 0..coarse[2] {
+                    for y in 0..coarse[1] {
+                        for x in 0..coarse[0] {
+                            let mut m = 0f32;
+                            for zz in 2 * z..(2 * z + 2).min(blocks[2]) {
+                                for yy in 2 * y..(2 * y + 2).min(blocks[1]) {
+                                    for xx in 2 * x..(2 * x + 2).min(blocks[0]) {
+                                        m = m.max(fine(xx, yy, zz));
+                                    }
+                                }
                             }
+                            pooled[x + coarse[0] * (y + coarse[1] * z)] = m;
                         }
                     }
-                    let border =
-                        x == 0 || y == 0 || z == 0 || x + 1 >= blocks[0] || y + 1 >= blocks[1] || z + 1 >= blocks[2];
-                    // Within one block of the border a path may leave the box.
-                    let border = border
-                        || x == 1
-                        || y == 1
-                        || z == 1
-                        || x + 2 >= blocks[0]
-                        || y + 2 >= blocks[1]
-                        || z + 2 >= blocks[2];
-                    lip[idx(x, y, z)] = if border { (m * m + 1.0).sqrt() } else { m };
                 }
+                (own, blocks, block_m) = (pooled, coarse, 2.0 * block_m);
             }
+            levels.push(SkipLevel { block_m, blocks, lip: neighbourhood_bounds(&own, blocks) });
         }
-        let global = own.iter().copied().fold(0.0, f32::max);
         let (lo, hi) = g.bounds();
-        Some(SdfSkip {
-            origin: g.origin,
-            block_m: b as f32 * g.cell,
-            blocks,
-            lip,
-            lip_outside: (global * global + 1.0).sqrt(),
-            lo,
-            hi,
-        })
+        Some(SdfSkip { origin: g.origin, levels, lip_outside: (global * global + 1.0).sqrt(), lo, hi })
     }
 
     /// Radius about `q` (head frame) within which the grid's value stays above
@@ -496,9 +537,44 @@ impl SdfSkip {
         if !(q.cmpge(self.lo).all() && q.cmple(self.hi).all()) {
             return clearance / self.lip_outside;
         }
-        let g = (q - self.origin) / self.block_m;
-        let b = |a: usize| (g[a] as usize).min(self.blocks[a] - 1);
-        let l = self.lip[b(0) + self.blocks[0] * (b(1) + self.blocks[1] * b(2))];
-        (clearance / l).min(self.block_m)
+        let mut best = 0f32;
+        for lv in &self.levels {
+            let g = (q - self.origin) / lv.block_m;
+            let b = |a: usize| (g[a] as usize).min(lv.blocks[a] - 1);
+            let r = clearance / lv.lip[b(0) + lv.blocks[0] * (b(1) + lv.blocks[1] * b(2))];
+            if r < lv.block_m {
+                // A coarser level's bound is a max over more cells (and its border rule
+                // covers this one's), so it cannot give more than `r`.
+                return best.max(r);
+            }
+            best = lv.block_m;
+        }
+        best
     }
+}
+
+/// Per block: the largest of `own` over the block and its 26 neighbours, with the
+/// border rule of [`SdfSkip`] (blocks within one block of the box's border may see a path
+/// leave the box: `√(L² + 1)`).
+fn neighbourhood_bounds(own: &[f32], blocks: [usize; 3]) -> Vec<f32> {
+    let idx = |x: usize, y: usize, z: usize| x + blocks[0] * (y + blocks[1] * z);
+    let mut lip = vec![0f32; own.len()];
+    for z in 0..blocks[2] {
+        for y in 0..blocks[1] {
+            for x in 0..blocks[0] {
+                let mut m = 0f32;
+                for zz in z.saturating_sub(1)..(z + 2).min(blocks[2]) {
+                    for yy in y.saturating_sub(1)..(y + 2).min(blocks[1]) {
+                        for xx in x.saturating_sub(1)..(x + 2).min(blocks[0]) {
+                            m = m.max(own[idx(xx, yy, zz)]);
+                        }
+                    }
+                }
+                let near_border = |c: usize, n: usize| c <= 1 || c + 2 >= n;
+                let border = near_border(x, blocks[0]) || near_border(y, blocks[1]) || near_border(z, blocks[2]);
+                lip[idx(x, y, z)] = if border { (m * m + 1.0).sqrt() } else { m };
+            }
+        }
+    }
+    lip
 }

@@ -149,6 +149,8 @@ pub struct Simulator {
     sdf: SdfGrid,
     /// Safe radii for the collision early-out; `None` turns it off.
     sdf_skip: Option<SdfSkip>,
+    /// Run the kernel's AVX build where the CPU has one (see [`Simulator::set_simd`]).
+    simd: bool,
     motion: HeadMotion,
     offsets: Vec<usize>,
     rest: Vec<Vec3>,
@@ -314,6 +316,7 @@ impl Simulator {
             params,
             sdf: head_sdf.clone(),
             sdf_skip: SdfSkip::new(head_sdf),
+            simd: true,
             motion,
             offsets,
             rest: pts,
@@ -399,6 +402,7 @@ impl Simulator {
             dt: p.dt(),
             sdf: &self.sdf,
             skip: self.sdf_skip.as_ref(),
+            simd: self.simd,
         }
     }
 
@@ -453,6 +457,13 @@ impl Simulator {
     /// the frames are bit-identical), so this switch exists for that test and for timing.
     pub fn set_sdf_early_out(&mut self, on: bool) {
         self.sdf_skip = if on { SdfSkip::new(&self.sdf) } else { None };
+    }
+
+    /// Turns the kernel's AVX build off or on (on by default; used only where the CPU has
+    /// AVX). Both builds give bit-identical frames (a test checks it); this switch exists
+    /// for that test and for timing.
+    pub fn set_simd(&mut self, on: bool) {
+        self.simd = on;
     }
 
     /// Simulated time (seconds).

@@ -216,22 +216,26 @@ fn dense_hair_follows_guides_and_stays_pinned() {
 #[test]
 fn same_input_gives_bit_identical_frames_for_any_thread_count() {
     let rest = groom("medium wavy hair", 150);
-    let run = |threads: usize, early_out: bool| {
+    let run_with = |threads: usize, early_out: bool, simd: bool| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
             let mut sim = Simulator::new(&rest, &head().sdf, HeadMotion::shake(pivot()), SimParams::default()).unwrap();
             sim.set_sdf_early_out(early_out);
+            sim.set_simd(simd);
             for _ in 0..12 {
                 sim.step_frame();
             }
             sim.positions().iter().flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<u32>>()
         })
     };
+    let run = |threads: usize, early_out: bool| run_with(threads, early_out, true);
     let one = run(1, true);
     assert_eq!(one, run(1, true), "not repeatable");
     assert_eq!(one, run(3, true), "depends on the thread count");
     // The SDF early-out only skips look-ups it can prove would find no collision.
     assert_eq!(one, run(2, false), "the SDF early-out changed the result");
+    // The kernel's AVX build (where the CPU has AVX) against the generic one.
+    assert_eq!(one, run_with(2, true, false), "the AVX kernel changed the result");
 }
 
 #[test]
