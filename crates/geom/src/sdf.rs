@@ -14,6 +14,10 @@
 //! fine nodes are trilinear in the coarse values. Every lookup within `exact_band` minus
 //! one fine cell diagonal of the surface therefore interpolates exact nodes only.
 //!
+//! A grid may also carry [`SdfBricks`]: finer lattices inside cells where the distance has
+//! a crease (built by the head crate's builder); lookups in such a cell interpolate in the
+//! brick, and value and gradient stay one piecewise-trilinear function.
+//!
 //! ```
 //! use strandhead_geom::{TriMesh, sdf::{MeshSdf, SdfGrid}};
 //! use glam::Vec3;
@@ -149,6 +153,50 @@ pub struct SdfGrid {
     pub values: Vec<f32>,
     /// Nodes closer than this to the surface hold exact distances.
     pub exact_band: f32,
+    /// Finer node lattices inside some cells (where the distance has a crease that trilinear
+    /// interpolation across a whole cell would round off); empty for a plain grid.
+    #[serde(default)]
+    pub bricks: SdfBricks,
+}
+
+/// Largest [`SdfBricks::factor`] a lookup accepts (bricks with a larger one are ignored).
+pub const MAX_BRICK_FACTOR: usize = 64;
+
+/// "This cell has no brick" in [`SdfBricks::cell_brick`].
+pub const NO_BRICK: u32 = u32::MAX;
+
+/// Refinement of an [`SdfGrid`]: some cells carry a brick, a lattice of `(factor + 1)³`
+/// nodes spanning the cell (its corners are the cell's own nodes), and lookups in such a
+/// cell interpolate trilinearly in the brick's sub-cell instead of across the whole cell.
+///
+/// A builder keeps the field continuous: a brick node on the boundary of a cell without a
+/// brick holds the coarse trilinear value there (a brick reproduces a trilinear function
+/// exactly, so the two sides agree on the shared face, edge or corner).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SdfBricks {
+    /// Sub-cells along each edge of a brick (≥ 2 when there are bricks).
+    pub factor: usize,
+    /// For every grid cell (x fastest over `dims − 1`; cell (i, j, k) has node (i, j, k) as
+    /// its lowest corner), the index of its brick or [`NO_BRICK`]. Empty when there are no
+    /// bricks; any other length than the cell count disables them.
+    pub cell_brick: Vec<u32>,
+    /// Brick node values, `(factor + 1)³` per brick, x fastest within a brick.
+    pub values: Vec<f32>,
+}
+
+impl SdfBricks {
+    /// Number of bricks.
+    pub fn len(&self) -> usize {
+        if !(2..=MAX_BRICK_FACTOR).contains(&self.factor) {
+            return 0;
+        }
+        self.values.len() / (self.factor + 1).pow(3)
+    }
+
+    /// True when no cell is refined.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
 }
 
 impl SdfGrid {
@@ -259,7 +307,7 @@ impl SdfGrid {
                 }
             }
         });
-        Ok(SdfGrid { origin: lo, cell, dims, values, exact_band })
+        Ok(SdfGrid { origin: lo, cell, dims, values, exact_band, bricks: SdfBricks::default() })
     }
 
     /// The grid's box (first and last node positions).
@@ -287,6 +335,9 @@ impl SdfGrid {
             t[a] = c - i as f32;
         }
         let [i, j, k] = idx;
+        if let Some(b) = self.brick_at(i, j, k) {
+            return self.inside_brick(b, t);
+        }
         let c = [
             self.at(i, j, k),
             self.at(i + 1, j, k),
@@ -297,13 +348,46 @@ impl SdfGrid {
             self.at(i, j + 1, k + 1),
             self.at(i + 1, j + 1, k + 1),
         ];
-        let [tx, ty, tz] = t;
-        let v = trilinear(&c, tx, ty, tz);
-        // Partial derivatives of the trilinear interpolant, per unit of grid index.
-        let dx = lerp(lerp(c[1] - c[0], c[3] - c[2], ty), lerp(c[5] - c[4], c[7] - c[6], ty), tz);
-        let dy = lerp(lerp(c[2] - c[0], c[3] - c[1], tx), lerp(c[6] - c[4], c[7] - c[5], tx), tz);
-        let dz = lerp(lerp(c[4] - c[0], c[5] - c[1], tx), lerp(c[6] - c[2], c[7] - c[3], tx), ty);
-        (v, Vec3::new(dx, dy, dz) / self.cell)
+        let (v, d) = trilinear_grad(&c, t);
+        (v, d / self.cell)
+    }
+
+    /// The brick of cell (i, j, k), if it has one (and the bricks are well formed).
+    #[inline]
+    fn brick_at(&self, i: usize, j: usize, k: usize) -> Option<usize> {
+        let b = &self.bricks;
+        if b.cell_brick.is_empty() {
+            return None;
+        }
+        let [nx, ny, nz] = self.dims;
+        if b.cell_brick.len() != (nx - 1) * (ny - 1) * (nz - 1) {
+            return None;
+        }
+        let brick = b.cell_brick[i + (nx - 1) * (j + (ny - 1) * k)];
+        if brick == NO_BRICK || !(2..=MAX_BRICK_FACTOR).contains(&b.factor) {
+            return None;
+        }
+        ((brick as usize + 1) * (b.factor + 1).pow(3) <= b.values.len()).then_some(brick as usize)
+    }
+
+    /// Trilinear value and gradient in brick `brick` at fractions `t` of its cell.
+    fn inside_brick(&self, brick: usize, t: [f32; 3]) -> (f32, Vec3) {
+        let r = self.bricks.factor;
+        let m = r + 1;
+        let mut sub = [0usize; 3];
+        let mut f = [0f32; 3];
+        for a in 0..3 {
+            let s = t[a] * r as f32;
+            let i = (s as usize).min(r - 1);
+            sub[a] = i;
+            f[a] = s - i as f32;
+        }
+        let vals = &self.bricks.values[brick * m * m * m..(brick + 1) * m * m * m];
+        let at = |di: usize, dj: usize, dk: usize| vals[sub[0] + di + m * (sub[1] + dj + m * (sub[2] + dk))];
+        let c =
+            [at(0, 0, 0), at(1, 0, 0), at(0, 1, 0), at(1, 1, 0), at(0, 0, 1), at(1, 0, 1), at(0, 1, 1), at(1, 1, 1)];
+        let (v, d) = trilinear_grad(&c, f);
+        (v, d * (r as f32 / self.cell))
     }
 
     /// Trilinear value; outside the box, the distance to the box plus the value at the
@@ -331,6 +415,16 @@ impl SdfGrid {
 
 fn lerp(a: f32, b: f32, t: f32) -> f32 {
     a + (b - a) * t
+}
+
+/// Trilinear value at fractions `t` of a cell and its partial derivatives per unit of `t`.
+fn trilinear_grad(c: &[f32; 8], t: [f32; 3]) -> (f32, Vec3) {
+    let [tx, ty, tz] = t;
+    let v = trilinear(c, tx, ty, tz);
+    let dx = lerp(lerp(c[1] - c[0], c[3] - c[2], ty), lerp(c[5] - c[4], c[7] - c[6], ty), tz);
+    let dy = lerp(lerp(c[2] - c[0], c[3] - c[1], tx), lerp(c[6] - c[4], c[7] - c[5], tx), tz);
+    let dz = lerp(lerp(c[4] - c[0], c[5] - c[1], tx), lerp(c[6] - c[2], c[7] - c[3], tx), ty);
+    (v, Vec3::new(dx, dy, dz))
 }
 
 /// Trilinear interpolation of a cell's corner values at fractions `tx, ty, tz` (0..1)

@@ -2,6 +2,9 @@
 //! random points within bands around the surface (the numbers in docs/HEAD.md):
 //!
 //! `cargo run --release -p strandhead-head --example sdf_accuracy -- "a man" 128`
+//!
+//! Environment: `BF=<factor> BC=<crease>` override the head grid's bricks (`BF=0`: none;
+//! with `FACE_BRICKS=1` the face volume's too); `WORST=<mm>` lists the points erring more.
 
 use glam::Vec3;
 use rand::{Rng, SeedableRng};
@@ -10,7 +13,12 @@ use strandhead_head::{sdf_grid, Assets, BuildOptions, Head, MeshSdf, SdfGrid};
 
 /// Error statistics (mm) of `grid` against `exact` on points offset along the face normal by
 /// a distance in `band` (metres, signed ranges allowed).
-fn errors(mesh: &strandhead_geom::TriMesh, grid: &SdfGrid, exact: &MeshSdf, band: (f32, f32)) -> (f32, f32, f32) {
+fn errors(
+    mesh: &strandhead_geom::TriMesh,
+    grid: &dyn Fn(Vec3) -> f32,
+    exact: &MeshSdf,
+    band: (f32, f32),
+) -> (f32, f32, f32) {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let mut errs = Vec::new();
     for _ in 0..20000 {
@@ -20,7 +28,17 @@ fn errors(mesh: &strandhead_geom::TriMesh, grid: &SdfGrid, exact: &MeshSdf, band
         let (u, v) = if u + v > 1.0 { (1.0 - u, 1.0 - v) } else { (u, v) };
         let n = (b - a).cross(c - a).normalize_or_zero();
         let p = a + (b - a) * u + (c - a) * v + n * rng.gen_range(band.0..band.1);
-        errs.push((grid.value(p) - exact.distance(p)).abs());
+        errs.push((grid(p) - exact.distance(p)).abs());
+        if errs[errs.len() - 1]
+            > 1e-3 * std::env::var("WORST").ok().and_then(|s| s.parse::<f32>().ok()).unwrap_or(f32::INFINITY)
+        {
+            println!(
+                "    err {:.3} mm at {p}: grid {:.5} exact {:.5}",
+                1e3 * errs[errs.len() - 1],
+                grid(p),
+                exact.distance(p)
+            );
+        }
     }
     errs.sort_by(f32::total_cmp);
     let mean = errs.iter().sum::<f32>() / errs.len() as f32;
@@ -44,11 +62,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let margin = opts.margin;
         let exact = MeshSdf::new(mesh);
         let t = Instant::now();
+        // Brick overrides: `BF=<factor> BC=<crease>` (head grid only unless FACE_BRICKS is set).
+        let mut opts = opts;
+        if name == "head" || std::env::var_os("FACE_BRICKS").is_some() {
+            let env = |k: &str| std::env::var(k).ok();
+            opts.brick_factor = env("BF").and_then(|s| s.parse().ok()).unwrap_or(opts.brick_factor);
+            opts.brick_crease = env("BC").and_then(|s| s.parse().ok()).unwrap_or(opts.brick_crease);
+        }
         let g = sdf_grid::from_mesh(mesh, &opts)?;
         let dt = t.elapsed().as_secs_f64();
         println!(
-            "{name}: {:?} nodes, cell {:.2} mm, band {:.2} mm, built in {:.3} s",
+            "{name}: {:?} nodes, {} bricks, cell {:.2} mm, band {:.2} mm, built in {:.3} s",
             g.dims,
+            g.bricks.len(),
             1e3 * g.cell,
             1e3 * g.exact_band,
             dt
@@ -57,7 +83,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             continue;
         }
         for band in [(-0.02, 0.02), (0.0, 0.02), (0.02, 0.05)] {
-            let (mean, p99, max) = errors(mesh, &g, &exact, band);
+            let (mean, p99, max) = errors(mesh, &|p| g.value(p), &exact, band);
             println!("  offsets {:+.3}..{:+.3} m: mean {mean:.3} mm, p99 {p99:.3} mm, max {max:.3} mm", band.0, band.1);
         }
         if args.iter().any(|a| a == "--nodes") {
@@ -75,7 +101,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             )?;
             println!("  old builder: {:?}, {:.3} s", g.dims, t.elapsed().as_secs_f64());
             for band in [(-0.02, 0.02), (0.0, 0.02), (0.02, 0.05)] {
-                let (mean, p99, max) = errors(mesh, &g, &exact, band);
+                let (mean, p99, max) = errors(mesh, &|p| g.value(p), &exact, band);
                 println!(
                     "  offsets {:+.3}..{:+.3} m: mean {mean:.3} mm, p99 {p99:.3} mm, max {max:.3} mm",
                     band.0, band.1

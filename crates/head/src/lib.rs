@@ -215,7 +215,7 @@ pub fn skin_color(spec: &HeadSpec) -> [f32; 3] {
 /// Grid options of the head SDF: 5 cm margin, full-resolution distances to 2 cm from the
 /// surface (hair layers and collision pushes stay within about 2.5 cm).
 pub fn head_grid_options(resolution: usize) -> sdf_grid::GridOptions {
-    sdf_grid::GridOptions { resolution, margin: SDF_MARGIN, band_cells: sdf_grid::DEFAULT_BAND_CELLS, propagate: 0.02 }
+    sdf_grid::GridOptions { resolution, margin: SDF_MARGIN, propagate: 0.02, ..Default::default() }
 }
 
 /// Margin of the face-volume SDF grid around the face volume's box (m).
@@ -227,8 +227,10 @@ pub fn face_grid_options(resolution: usize) -> sdf_grid::GridOptions {
     sdf_grid::GridOptions {
         resolution,
         margin: FACE_SDF_MARGIN,
-        band_cells: sdf_grid::DEFAULT_BAND_CELLS,
         propagate: 0.015,
+        // Already within 1 mm of exact near the surface without bricks (docs/HEAD.md).
+        brick_factor: 0,
+        ..Default::default()
     }
 }
 

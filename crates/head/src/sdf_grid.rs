@@ -19,12 +19,22 @@
 //!    off the band (band ≥ √3 cells) a node is farther from the surface than from its
 //!    nearest parent node, so it takes that node's sign.
 //!
-//! Every level is computed in parallel z-planes that read only the level above, and the
-//! band in parallel z-slabs, so the result is the same on any number of threads.
+//! 3. **Repair sweeps** ([`NEAREST_SWEEPS`] Jacobi passes at the grid): every node within
+//!    the reach also tries its six neighbours' triangles and walks from a better one (a walk
+//!    from the parent's candidates can stop on a farther sheet).
+//! 4. **Bricks** (`GridOptions::brick_factor`): cells within the reach whose corner
+//!    gradients differ by more than `GridOptions::brick_crease` (ear folds, the lips, the
+//!    medial axis close to the surface, where trilinear across a cell is off by up to
+//!    about cell / 2) get a finer lattice of closest-triangle distances, exact within a
+//!    cell of the surface (see `SdfBricks` in `strandhead_geom::sdf`).
+//!
+//! Every level is computed in parallel z-planes that read only the level above, the band
+//! in parallel z-slabs and the bricks one per task, so the result is the same on any
+//! number of threads.
 
 use glam::Vec3;
 use rayon::prelude::*;
-use strandhead_geom::sdf::{trilinear, SdfError, SdfGrid};
+use strandhead_geom::sdf::{trilinear, SdfBricks, SdfError, SdfGrid, MAX_BRICK_FACTOR, NO_BRICK};
 use strandhead_geom::TriMesh;
 
 /// Default exact band of the coarser levels, in their cells.
@@ -280,17 +290,36 @@ pub struct GridOptions {
     /// distances at full resolution; farther nodes are trilinear in the finest coarser
     /// level that reached them (see the module notes).
     pub propagate: f32,
+    /// Sub-cells along each edge of the brick a crease cell gets (0 or 1: no bricks).
+    pub brick_factor: usize,
+    /// A cell within the reach gets a brick when the unit distance gradients at two of its
+    /// corners differ by more than this (a crease, the medial axis or a tight curve runs
+    /// through it; trilinear across the cell is then off by up to about cell · this / 4).
+    pub brick_crease: f32,
 }
 
 impl Default for GridOptions {
     fn default() -> Self {
-        GridOptions { resolution: 128, margin: 0.05, band_cells: DEFAULT_BAND_CELLS, propagate: DEFAULT_PROPAGATE }
+        GridOptions {
+            resolution: 128,
+            margin: 0.05,
+            band_cells: DEFAULT_BAND_CELLS,
+            propagate: DEFAULT_PROPAGATE,
+            brick_factor: DEFAULT_BRICK_FACTOR,
+            brick_crease: DEFAULT_BRICK_CREASE,
+        }
     }
 }
 
 /// Default reach of the full-resolution closest-triangle distances (m): the grid's error
 /// is stated within 2 cm of the surface, where hair layers and collision pushes look.
 pub const DEFAULT_PROPAGATE: f32 = 0.02;
+
+/// Default [`GridOptions::brick_factor`].
+pub const DEFAULT_BRICK_FACTOR: usize = 2;
+
+/// Default [`GridOptions::brick_crease`].
+pub const DEFAULT_BRICK_CREASE: f32 = 1.0;
 
 /// The coarsest level's cell is at most this (m); its nodes are exact BVH queries.
 pub const COARSEST_CELL: f32 = 0.03;
@@ -515,7 +544,7 @@ pub fn from_mesh(mesh: &TriMesh, opts: &GridOptions) -> Result<SdfGrid, SdfError
         let mut vals = vec![f32::INFINITY; plane * nd[2]];
         let mut tri = vec![NONE; plane * nd[2]];
         // Gradients only where a finer level will read them.
-        let store_grad = l > 0;
+        let store_grad = true;
         let mut grad = vec![Vec3::ZERO; if store_grad { plane * nd[2] } else { nd[2] }];
         // Exact band (in refined cells): at least √3 cells, so a node off the band is
         // farther from the surface than from its nearest parent node and has its sign.
@@ -602,7 +631,260 @@ pub fn from_mesh(mesh: &TriMesh, opts: &GridOptions) -> Result<SdfGrid, SdfError
     // Exact BVH values when there is one level only; otherwise exact in the band of the
     // refined cells, trilinear within about 0.1 mm in the smooth ones (see the notes).
     let exact_band = if levels == 0 { f32::INFINITY } else { 0.0 };
-    Ok(SdfGrid { origin: lo, cell, dims, values: cur.vals, exact_band })
+    for _ in 0..NEAREST_SWEEPS {
+        cur = improve_nearest(&tris, cur, lo, cell, reach + cell * 3f32.sqrt());
+    }
+    lap("nearest-triangle sweeps");
+    let bricks = if opts.brick_factor >= 2 {
+        let factor = opts.brick_factor.min(MAX_BRICK_FACTOR);
+        let crease = if opts.brick_crease.is_finite() { opts.brick_crease.max(0.0) } else { DEFAULT_BRICK_CREASE };
+        let b = build_bricks(&tris, &cur, lo, cell, factor, crease, reach);
+        if timing {
+            lap(&format!("{} bricks of {factor}³ cells", b.len()));
+        }
+        b
+    } else {
+        SdfBricks::default()
+    };
+    Ok(SdfGrid { origin: lo, cell, dims, values: cur.vals, exact_band, bricks })
+}
+
+/// Sweeps of [`improve_nearest`] over the finished grid.
+const NEAREST_SWEEPS: usize = 2;
+
+/// One Jacobi sweep of nearest-triangle propagation over the finished level: every node
+/// within `reach` that has a nearest triangle also tries the triangles of its six
+/// neighbours, and walks the mesh from a better one. It repairs nodes whose walk from the
+/// parent's candidates stopped at a local minimum (a farther sheet). Values keep their
+/// sign; parallel over z-planes reading only the input, so the result is thread-independent.
+fn improve_nearest(tris: &Triangles, level: Level, lo: Vec3, h: f32, reach: f32) -> Level {
+    let [nx, ny, nz] = level.dims;
+    let plane = nx * ny;
+    let mut vals = level.vals.clone();
+    let mut tri = level.tri.clone();
+    let mut grad = level.grad.clone();
+    vals.par_chunks_mut(plane).zip(tri.par_chunks_mut(plane)).zip(grad.par_chunks_mut(plane)).enumerate().for_each(
+        |(k, ((vs, ts), gs))| {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let o = i + nx * j;
+                    let q = o + plane * k;
+                    let t0 = level.tri[q];
+                    let v0 = level.vals[q];
+                    if t0 == NONE || v0.abs() > reach {
+                        continue;
+                    }
+                    let p = lo + Vec3::new(i as f32, j as f32, k as f32) * h;
+                    let mut best = (v0.abs(), t0);
+                    let neighbours = [
+                        (i > 0).then(|| q - 1),
+                        (i + 1 < nx).then(|| q + 1),
+                        (j > 0).then(|| q - nx),
+                        (j + 1 < ny).then(|| q + nx),
+                        (k > 0).then(|| q - plane),
+                        (k + 1 < nz).then(|| q + plane),
+                    ];
+                    for n in neighbours.into_iter().flatten() {
+                        let t = level.tri[n];
+                        if t != NONE && t != best.1 {
+                            let d = tris.distance(p, t);
+                            if d < best.0 || (d == best.0 && t < best.1) {
+                                best = (d, t);
+                            }
+                        }
+                    }
+                    if best.1 == t0 {
+                        continue;
+                    }
+                    let (t, d) = tris.descend(p, best.1, best.0);
+                    let sign = if v0 < 0.0 { -1.0 } else { 1.0 };
+                    ts[o] = t;
+                    vs[o] = sign * d;
+                    gs[o] = tris.gradient(p, t, sign);
+                }
+            }
+        },
+    );
+    Level { dims: level.dims, vals, tri, grad }
+}
+
+/// Bricks of `factor`³ sub-cells for the cells of the finished level `grid` (cell `h`) that
+/// may hold a point within `reach` of the surface and where the unit gradients of two
+/// corners with a nearest triangle differ by more than `crease`.
+///
+/// A brick node on the boundary of a cell without a brick takes the coarse trilinear value
+/// (so the field stays continuous). The others are exact within one coarse cell `h` of the
+/// surface: every triangle whose box grown by `h` meets the brick's cell is tested (a thin
+/// fold the corners do not see is not missed), signed by the closest feature's
+/// pseudo-normal. Farther nodes take the best of those triangles and the corners' nearest
+/// triangles, walk the mesh while it gets closer, and take the nearest corner's sign (they
+/// are farther from the surface than from that corner).
+fn build_bricks(tris: &Triangles, grid: &Level, lo: Vec3, h: f32, factor: usize, crease: f32, reach: f32) -> SdfBricks {
+    let [nx, ny, nz] = grid.dims;
+    let (cx, cy, cz) = (nx - 1, ny - 1, nz - 1);
+    let node = |i: usize, j: usize, k: usize| i + nx * (j + ny * k);
+    let corners = |c: usize| -> [usize; 8] {
+        let (i, j, k) = (c % cx, (c / cx) % cy, c / (cx * cy));
+        std::array::from_fn(|n| node(i + (n & 1), j + ((n >> 1) & 1), k + (n >> 2)))
+    };
+    let reach_cell = reach + h * 3f32.sqrt();
+    let c2 = crease * crease;
+    let flagged: Vec<bool> = (0..cx * cy * cz)
+        .into_par_iter()
+        .map(|c| {
+            let q = corners(c);
+            if !q.iter().any(|&q| grid.vals[q].abs() <= reach_cell) {
+                return false;
+            }
+            // Corners without a triangle were interpolated on a face of a smooth parent cell;
+            // the others tell whether a crease runs through.
+            let mut on = [0usize; 8];
+            let mut n_on = 0;
+            for &qq in &q {
+                if grid.tri[qq] != NONE {
+                    on[n_on] = qq;
+                    n_on += 1;
+                }
+            }
+            let on = &on[..n_on];
+            (0..on.len()).any(|a| (a + 1..on.len()).any(|b| grid.grad[on[a]].distance_squared(grid.grad[on[b]]) > c2))
+        })
+        .collect();
+    let mut cell_brick = vec![NO_BRICK; flagged.len()];
+    let mut cells = Vec::new();
+    for (c, &f) in flagged.iter().enumerate() {
+        if f {
+            cell_brick[c] = cells.len() as u32;
+            cells.push(c);
+        }
+    }
+    if cells.is_empty() {
+        return SdfBricks::default();
+    }
+    // The triangles near each brick: (brick, triangle) for every triangle whose box grown
+    // by `band` meets the brick's cell, sorted.
+    let band = h;
+    let range = |a: f32, b: f32, n: usize| {
+        let i0 = ((a / h).floor().max(0.0) as usize).min(n - 1);
+        let i1 = ((b / h).floor().max(0.0) as usize).min(n - 1);
+        i0..=i1
+    };
+    let mut near: Vec<(u32, u32)> = (0..tris.corners.len())
+        .into_par_iter()
+        .flat_map_iter(|t| {
+            let c = &tris.corners[t];
+            let tlo = c[0].min(c[1]).min(c[2]) - lo - Vec3::splat(band);
+            let thi = c[0].max(c[1]).max(c[2]) - lo + Vec3::splat(band);
+            let mut out = Vec::new();
+            for k in range(tlo.z, thi.z, cz) {
+                for j in range(tlo.y, thi.y, cy) {
+                    for i in range(tlo.x, thi.x, cx) {
+                        let b = cell_brick[i + cx * (j + cy * k)];
+                        if b != NO_BRICK {
+                            out.push((b, t as u32));
+                        }
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    near.par_sort_unstable();
+    let mut near_start = vec![0u32; cells.len() + 1];
+    for &(b, _) in &near {
+        near_start[b as usize + 1] += 1;
+    }
+    for b in 0..cells.len() {
+        near_start[b + 1] += near_start[b];
+    }
+    let m = factor + 1;
+    let per = m * m * m;
+    let mut values = vec![0f32; cells.len() * per];
+    values.par_chunks_mut(per).enumerate().for_each(|(brick, out)| {
+        let c = cells[brick];
+        let (i, j, k) = (c % cx, (c / cx) % cy, c / (cx * cy));
+        let q = corners(c);
+        let corner_vals: [f32; 8] = q.map(|q| grid.vals[q]);
+        let local = &near[near_start[brick] as usize..near_start[brick + 1] as usize];
+        let mut cands = [NONE; 8];
+        let mut n_c = 0;
+        for &qq in &q {
+            let t = grid.tri[qq];
+            if t != NONE && !cands[..n_c].contains(&t) {
+                cands[n_c] = t;
+                n_c += 1;
+            }
+        }
+        // Whether brick index `a` along an axis of cell `base` (of `n` cells) touches a cell
+        // without a brick: the offsets of the cells sharing that boundary.
+        let sides = |a: usize, base: usize, n: usize| -> ([isize; 2], usize) {
+            if a == 0 && base > 0 {
+                ([-1, 0], 2)
+            } else if a == factor && base + 1 < n {
+                ([0, 1], 2)
+            } else {
+                ([0, 0], 1)
+            }
+        };
+        for ck in 0..m {
+            for cj in 0..m {
+                for ci in 0..m {
+                    let o = ci + m * (cj + m * ck);
+                    let t3 = [ci, cj, ck].map(|a| a as f32 / factor as f32);
+                    let (sx, nsx) = sides(ci, i, cx);
+                    let (sy, nsy) = sides(cj, j, cy);
+                    let (sz, nsz) = sides(ck, k, cz);
+                    let mut coarse = false;
+                    for dz in &sz[..nsz] {
+                        for dy in &sy[..nsy] {
+                            for dx in &sx[..nsx] {
+                                let nb = (i as isize + dx) as usize
+                                    + cx * ((j as isize + dy) as usize + cy * (k as isize + dz) as usize);
+                                coarse |= !flagged[nb];
+                            }
+                        }
+                    }
+                    if coarse {
+                        out[o] = trilinear(&corner_vals, t3[0], t3[1], t3[2]);
+                        continue;
+                    }
+                    let p = lo + (Vec3::new(i as f32, j as f32, k as f32) + Vec3::from_array(t3)) * h;
+                    // The corners' triangles first: a close bound lets the plane test below
+                    // skip most of the local list.
+                    let mut best = (f32::INFINITY, NONE);
+                    let consider = |t: u32, best: &mut (f32, u32)| {
+                        let d = tris.distance(p, t);
+                        if d < best.0 || (d == best.0 && t < best.1) {
+                            *best = (d, t);
+                        }
+                    };
+                    for &t in &cands[..n_c] {
+                        consider(t, &mut best);
+                    }
+                    for &(_, t) in local {
+                        let ti = t as usize;
+                        // The distance to a triangle is at least the distance to its plane.
+                        if (p - tris.corners[ti][0]).dot(tris.face_normal[ti]).abs() <= best.0 {
+                            consider(t, &mut best);
+                        }
+                    }
+                    if best.0 <= band {
+                        out[o] = tris.signed_with_gradient(p, best.1).0;
+                        continue;
+                    }
+                    if best.1 == NONE {
+                        out[o] = trilinear(&corner_vals, t3[0], t3[1], t3[2]);
+                        continue;
+                    }
+                    let (_, d) = tris.descend(p, best.1, best.0);
+                    let nearest =
+                        (t3[0] > 0.5) as usize | ((t3[1] > 0.5) as usize) << 1 | ((t3[2] > 0.5) as usize) << 2;
+                    out[o] = if corner_vals[nearest] < 0.0 { -d } else { d };
+                }
+            }
+        }
+    });
+    SdfBricks { factor, cell_brick, values }
 }
 
 #[cfg(test)]
@@ -692,6 +974,81 @@ mod tests {
         // Beyond: trilinear in coarser levels, off by less than a coarsest cell.
         assert!(worst_far < COARSEST_CELL, "far-field error {worst_far}");
         assert_eq!(g, from_mesh(&m, &opts).unwrap(), "deterministic");
+    }
+
+    /// A closed box of half extents `e`, outward-facing.
+    fn cuboid(e: Vec3) -> TriMesh {
+        let p = [
+            [-1., -1., -1.],
+            [1., -1., -1.],
+            [1., 1., -1.],
+            [-1., 1., -1.],
+            [-1., -1., 1.],
+            [1., -1., 1.],
+            [1., 1., 1.],
+            [-1., 1., 1.],
+        ];
+        let positions = p.iter().map(|v| Vec3::from_array(*v) * e).collect();
+        let faces = vec![
+            [0, 2, 1],
+            [0, 3, 2],
+            [4, 5, 6],
+            [4, 6, 7],
+            [0, 1, 5],
+            [0, 5, 4],
+            [2, 3, 7],
+            [2, 7, 6],
+            [1, 2, 6],
+            [1, 6, 5],
+            [0, 4, 7],
+            [0, 7, 3],
+        ];
+        TriMesh::new(positions, faces)
+    }
+
+    #[test]
+    fn bricks_refine_creases_continuously_and_deterministically() {
+        // A 4 mm thick plate: its medial plane and its edges are creases of the distance.
+        let m = cuboid(Vec3::new(0.05, 0.002, 0.04));
+        let exact = MeshSdf::new(&m);
+        let opts = GridOptions { resolution: 48, margin: 0.02, ..Default::default() };
+        let plain = from_mesh(&m, &GridOptions { brick_factor: 0, ..opts }).unwrap();
+        let g = from_mesh(&m, &opts).unwrap();
+        assert!(plain.bricks.is_empty() && !g.bricks.is_empty(), "{} bricks", g.bricks.len());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let (mut worst_plain, mut worst, mut at) = (0f32, 0f32, Vec3::ZERO);
+        for _ in 0..3000 {
+            let p = Vec3::new(rng.gen_range(-0.06..0.06), rng.gen_range(-0.012..0.012), rng.gen_range(-0.05..0.05));
+            let e = exact.distance(p);
+            if e.abs() < 0.01 {
+                worst_plain = worst_plain.max((plain.value(p) - e).abs());
+                if (g.value(p) - e).abs() > worst {
+                    worst = (g.value(p) - e).abs();
+                    at = p;
+                }
+            }
+        }
+        assert!(worst < 0.6 * worst_plain, "bricks {worst} at {at} vs plain {worst_plain} (cell {})", g.cell);
+        // Continuous across brick and cell faces: tiny steps along lines never jump.
+        for _ in 0..40 {
+            let a = Vec3::new(rng.gen_range(-0.06..0.06), rng.gen_range(-0.01..0.01), rng.gen_range(-0.05..0.05));
+            let dir =
+                Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)).normalize();
+            let step = 2e-5;
+            let mut prev = g.value(a);
+            for s in 1..1000 {
+                let v = g.value(a + dir * (s as f32 * step));
+                assert!((v - prev).abs() < 2.0 * step + 1e-6, "jump {} at step {s}", v - prev);
+                prev = v;
+            }
+        }
+        // Same bytes on one thread and on several.
+        let one =
+            rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| from_mesh(&m, &opts).unwrap());
+        let three =
+            rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap().install(|| from_mesh(&m, &opts).unwrap());
+        assert_eq!(one, g);
+        assert_eq!(three, g);
     }
 
     #[test]

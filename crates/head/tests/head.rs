@@ -125,34 +125,73 @@ fn scalp_chart_is_bijective_with_low_distortion() {
     }
 }
 
+/// Grid-vs-exact errors (m) on `n` points offset by `offsets` along random face normals
+/// (fixed seed): mean, 99th percentile, max.
+fn grid_errors(
+    mesh: &strandhead_geom::TriMesh,
+    grid: &strandhead_head::SdfGrid,
+    offsets: (f32, f32),
+    n: usize,
+) -> (f32, f32, f32) {
+    let exact = strandhead_head::MeshSdf::new(mesh);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut errs = Vec::new();
+    for _ in 0..n {
+        let f = mesh.faces[rng.gen_range(0..mesh.faces.len())];
+        let [a, b, c] = f.map(|v| mesh.positions[v as usize]);
+        let (u, v): (f32, f32) = (rng.gen(), rng.gen());
+        let (u, v) = if u + v > 1.0 { (1.0 - u, 1.0 - v) } else { (u, v) };
+        let nrm = (b - a).cross(c - a).normalize_or_zero();
+        let p = a + (b - a) * u + (c - a) * v + nrm * rng.gen_range(offsets.0..offsets.1);
+        errs.push((grid.value(p) - exact.distance(p)).abs());
+    }
+    errs.sort_by(f32::total_cmp);
+    let mean = errs.iter().sum::<f32>() / errs.len() as f32;
+    (mean, errs[errs.len() * 99 / 100], errs[errs.len() - 1])
+}
+
 #[test]
 fn grid_sdf_matches_exact_within_a_millimetre_near_the_surface() {
     let h = full_head();
     assert!(h.sdf.dims.iter().max().unwrap() >= &128, "{:?}", h.sdf.dims);
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-    let mut errs = Vec::new();
-    for _ in 0..4000 {
-        let f = h.mesh.faces[rng.gen_range(0..h.mesh.faces.len())];
-        let [a, b, c] = f.map(|v| h.mesh.positions[v as usize]);
-        let (u, v): (f32, f32) = (rng.gen(), rng.gen());
-        let (u, v) = if u + v > 1.0 { (1.0 - u, 1.0 - v) } else { (u, v) };
-        let nrm = (b - a).cross(c - a).normalize_or_zero();
-        let p = a + (b - a) * u + (c - a) * v + nrm * rng.gen_range(-0.02..0.02);
-        errs.push((h.sdf.value(p) - h.exact_sdf.distance(p)).abs());
+    assert!(!h.sdf.bricks.is_empty(), "the head grid refines its crease cells");
+    for (name, mesh, grid) in [("head", &h.mesh, &h.sdf), ("face volume", &h.face_volume, &h.face_sdf)] {
+        for offsets in [(0.0, 0.02), (-0.02, 0.02)] {
+            let (mean, p99, max) = grid_errors(mesh, grid, offsets, 6000);
+            eprintln!(
+                "{name} grid SDF vs exact, offsets {offsets:?} m: mean {:.3} mm, p99 {:.3} mm, max {:.3} mm",
+                1e3 * mean,
+                1e3 * p99,
+                1e3 * max
+            );
+            // Bricks in the crease cells (ear folds, lips, the medial axis) keep the worst
+            // case under a millimetre (docs/HEAD.md has the 20 000-point table).
+            assert!(mean < 1.5e-4 && p99 < 6e-4 && max < 1e-3, "{name} {offsets:?}: mean {mean} p99 {p99} max {max}");
+        }
     }
-    errs.sort_by(f32::total_cmp);
-    let mean = errs.iter().sum::<f32>() / errs.len() as f32;
-    let p99 = errs[errs.len() * 99 / 100];
-    let max = errs[errs.len() - 1];
-    eprintln!(
-        "head grid SDF vs exact within 2 cm: mean {:.3} mm, p99 {:.3} mm, max {:.3} mm",
-        1e3 * mean,
-        1e3 * p99,
-        1e3 * max
-    );
-    // Trilinear interpolation rounds off creases (ear folds, lips) a little: the 99th
-    // percentile is well under a millimetre, the worst case under two.
-    assert!(mean < 2e-4 && p99 < 1e-3 && max < 2e-3, "mean {mean} p99 {p99} max {max}");
+    // The gradient is the derivative of the value, in bricks too (central differences on
+    // points outside the surface, skipping the few where a difference straddles a cell
+    // face, where the piecewise-trilinear field has a kink).
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let (mut checked, mut agree) = (0, 0);
+    for _ in 0..400 {
+        let v = rng.gen_range(0..h.mesh.positions.len());
+        let p = h.mesh.positions[v] + h.normals[v] * rng.gen_range(0.001..0.02);
+        let (_, g) = h.sdf.value_grad(p);
+        let e = 1e-5;
+        let fd = Vec3::new(
+            h.sdf.value(p + Vec3::X * e) - h.sdf.value(p - Vec3::X * e),
+            h.sdf.value(p + Vec3::Y * e) - h.sdf.value(p - Vec3::Y * e),
+            h.sdf.value(p + Vec3::Z * e) - h.sdf.value(p - Vec3::Z * e),
+        ) / (2.0 * e);
+        checked += 1;
+        agree += ((fd - g).length() < 0.02) as usize;
+    }
+    assert!(agree * 100 >= checked * 97, "gradient matches differences at {agree} of {checked} points");
+    let other = Head::build(&strandhead_spec::parse_prompt("an elderly fat man").unwrap().head, assets()).unwrap();
+    let (mean, p99, max) = grid_errors(&other.mesh, &other.sdf, (0.0, 0.02), 6000);
+    eprintln!("elderly fat man, 0..2 cm: mean {:.3} mm, p99 {:.3} mm, max {:.3} mm", 1e3 * mean, 1e3 * p99, 1e3 * max);
+    assert!(max < 1e-3 && p99 < 6e-4, "elderly fat man: p99 {p99} max {max}");
     // Inside / outside and the gradient points outward.
     let c = h.center();
     assert!(

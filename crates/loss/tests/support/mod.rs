@@ -16,5 +16,5 @@ pub fn sphere_grid(r: f32, cell: f32, half: f32) -> SdfGrid {
             }
         }
     }
-    SdfGrid { origin, cell, dims: [n, n, n], values, exact_band: half }
+    SdfGrid { origin, cell, dims: [n, n, n], values, exact_band: half, bricks: Default::default() }
 }
