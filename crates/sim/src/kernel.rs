@@ -159,6 +159,7 @@ pub(crate) struct StepCtx<'a> {
     pub drag: f32,
     pub decay: f32,
     pub bend: f32,
+    pub ftl_damping: f32,
     pub iterations: usize,
     pub dt: f32,
     pub sdf: &'a SdfGrid,
@@ -172,6 +173,7 @@ pub(crate) struct StepCtx<'a> {
 #[derive(Default)]
 pub(crate) struct Scratch {
     old: Vec<V3L>,
+    ftl: Vec<V3L>,
     seg: Vec<V3L>,
     goal: Vec<V3L>,
 }
@@ -216,7 +218,11 @@ fn substep_group_generic(g: &Group, s: &mut GroupState, c: &StepCtx, w: &mut Scr
     w.seg.extend(g.rest_seg.iter().map(|d| d.rotated(&c.rot)));
     w.goal.clear();
     w.goal.extend(g.rest[..g.root_end].iter().map(|p| p.rotated(&c.rot).plus(c.pose.translation)));
-    let (seg, goal, old) = (&w.seg, &w.goal, &w.old);
+    w.ftl.clear();
+    w.ftl.resize(n + 1, V3L::default());
+    // Entry j: how far the final pass moved point j to restore its segment's length
+    // (entry n stays 0).
+    let (seg, goal, old, ftl) = (&w.seg, &w.goal, &w.old, &mut w.ftl);
     x[0] = goal[0];
     // Predict: gravity (and pre-load), drag against the wind perpendicular to the strand,
     // inertia.
@@ -280,7 +286,9 @@ fn substep_group_generic(g: &Group, s: &mut GroupState, c: &StepCtx, w: &mut Scr
         let rl = &g.rest_len[j];
         let f = select_gt(l2, 1e-24, map(|l| rl[l] / l2[l].sqrt()), 0.0);
         let ok = select_gt(l2, 1e-24, [0.0; LANES], 1.0);
+        let before = x[j];
         x[j] = x[j - 1] + d * f + seg[j] * ok;
+        ftl[j] = (x[j] - before) * g.active[j];
         // The early-out test of `collide` for all lanes at once (the same arithmetic in
         // the same order, so the same outcome); only lanes that fail it go point by point.
         let q = (x[j] - zero.plus(c.pose.translation)).rotated(&c.inv_rot);
@@ -303,8 +311,14 @@ fn substep_group_generic(g: &Group, s: &mut GroupState, c: &StepCtx, w: &mut Scr
         }
     }
     let k = c.decay / dt;
+    // Velocities from the position change, less `ftl_damping` × the follow-the-leader
+    // correction of the next point (Müller et al. 2012, "dynamic follow-the-leader"):
+    // that correction pulled this point's child without moving this point, i.e. it
+    // stands for a force on the pair that the plain update leaves out. Without the term
+    // the corrections feed energy into the chain: long curly and wavy guides were thrown
+    // about under a shake (C_mean +97 % curly, +240 % wavy), the worse the more substeps.
     for j in 0..n {
-        v[j] = (x[j] - old[j]) * k;
+        v[j] = (x[j] - old[j] - ftl[j + 1] * c.ftl_damping) * k;
     }
 }
 

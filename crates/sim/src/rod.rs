@@ -34,6 +34,11 @@ pub struct SimParams {
     /// Bend/twist stiffness: how far per iteration each segment moves toward its rest
     /// direction in the frame of the segment before it.
     pub bend_stiffness: f32,
+    /// Share of the final follow-the-leader length correction of point `j + 1` taken off
+    /// the velocity of point `j` (0 = plain position-based update, 1 = all of it; Müller
+    /// et al. 2012). It removes the energy the correction would inject; 0.9 keeps long
+    /// curls and waves in shape under a head shake (with 0 they are thrown about).
+    pub ftl_damping: f32,
     /// Stiffness of the pull toward the groomed shape (carried rigidly by the head) at the
     /// root; it fades to zero over the first `root_range` of each strand.
     pub root_stiffness: f32,
@@ -61,6 +66,7 @@ impl Default for SimParams {
             drag: 1.0,
             damping: 4.0,
             bend_stiffness: 0.9,
+            ftl_damping: 0.9,
             root_stiffness: 0.2,
             root_range: 0.25,
             collision_margin: 0.001,
@@ -97,6 +103,7 @@ impl SimParams {
         }
         for (name, v) in [
             ("bend_stiffness", self.bend_stiffness),
+            ("ftl_damping", self.ftl_damping),
             ("root_stiffness", self.root_stiffness),
             ("root_range", self.root_range),
             ("friction", self.friction / 4.0),
@@ -398,6 +405,7 @@ impl Simulator {
             drag: p.drag,
             decay: (-p.damping * p.dt()).exp(),
             bend: p.bend_stiffness,
+            ftl_damping: p.ftl_damping,
             iterations: p.iterations,
             dt: p.dt(),
             sdf: &self.sdf,

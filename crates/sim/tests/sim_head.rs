@@ -167,12 +167,26 @@ fn head_shake_keeps_lengths_collisions_and_energy() {
 }
 
 #[test]
-#[ignore = "known failure: under a shake long curly guides are thrown about (454 mm from rest) and C_mean rises 0.198 → 0.390 (+97 %, limit 15 %); see docs/SIMULATE.md"]
 fn head_shake_keeps_curls() {
-    let prompt = "long curly hair";
-    let r = shake(prompt, 150, 36);
-    report(prompt, &r);
-    assert!((r.c_after - r.c_before).abs() < 0.15 * r.c_before, "{prompt}: C_mean {} → {}", r.c_before, r.c_after);
+    for prompt in ["long curly hair", "long wavy hair"] {
+        let r = shake(prompt, 150, 36);
+        report(prompt, &r);
+        assert!((r.c_after - r.c_before).abs() < 0.15 * r.c_before, "{prompt}: C_mean {} → {}", r.c_before, r.c_after);
+        // The curls swing with the head rather than being thrown out (they were 454 mm
+        // from rest without the follow-the-leader velocity correction).
+        assert!(r.max_tip_motion < 0.2, "{prompt}: points {} m from rest", r.max_tip_motion);
+    }
+    // The same curls with the plain position-based velocity update: the test can fail.
+    let rest = groom("long curly hair", 150);
+    let p = SimParams { ftl_damping: 0.0, ..Default::default() };
+    let mut sim = Simulator::new(&rest, &head().sdf, HeadMotion::shake(pivot()), p).unwrap();
+    let c_before = c_mean(&sim.rest());
+    for _ in 0..36 {
+        sim.step_frame();
+    }
+    let c_after = c_mean(&sim.strands_head_frame());
+    eprintln!("long curly hair without ftl_damping: C_mean {c_before:.4} → {c_after:.4}");
+    assert!(c_after > 1.3 * c_before, "expected the undamped run to lose the curl shape: {c_before} → {c_after}");
 }
 
 #[test]
@@ -249,6 +263,7 @@ fn bad_input_is_refused_with_a_reason() {
     assert!(bad(SimParams { fps: 0.0, ..Default::default() }).contains("fps"));
     assert!(bad(SimParams { substeps: 0, ..Default::default() }).contains("substeps"));
     assert!(bad(SimParams { bend_stiffness: 1.5, ..Default::default() }).contains("bend_stiffness"));
+    assert!(bad(SimParams { ftl_damping: -0.1, ..Default::default() }).contains("ftl_damping"));
     assert!(bad(SimParams { wind: Vec3::new(f32::NAN, 0.0, 0.0), ..Default::default() }).contains("wind"));
     assert!(bad(SimParams { damping: 1e6, ..Default::default() }).contains("damping"));
     let mut nan = rest.clone();
