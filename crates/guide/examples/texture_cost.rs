@@ -60,7 +60,7 @@ fn main() {
             (0..strands).map(|_| ([0.05, 0.03, 0.02], [0.08, 0.05, 0.03])).collect();
         let t = Instant::now();
         let steps = 20;
-        fit_root_tip(&TextureFieldConfig::default(), &dense, &duv, &colours, 8, steps, &Device::Cpu).unwrap();
+        fit_root_tip(&TextureFieldConfig::default(), &dense, &duv, &colours, 8, steps, 1e-2, &Device::Cpu).unwrap();
         println!(
             "texture field fit, {strands} strands x 8 samples, default field: {:.1} ms per Adam step",
             1e3 * t.elapsed().as_secs_f64() / steps as f64

@@ -13,6 +13,7 @@
 pub mod adapter;
 pub mod device;
 pub mod guidance;
+pub mod hashgrid;
 pub mod msds;
 pub mod resize;
 pub mod sds;
@@ -42,7 +43,9 @@ pub use device::device_from_name;
 pub use guidance::{Guidance, GuidanceOutput, GuidanceRequest, ImageBatch, PassKind};
 pub use msds::{MsdsLoss, MsdsOptions, TargetRequest};
 pub use sds::{NoiseSchedule, Prediction, TimestepRange};
-pub use texture::{fit_root_tip, strand_root_tip, FieldInputs, RootTip, TextureField, TextureFieldConfig};
+pub use texture::{
+    fit_root_tip, strand_root_tip, FieldAdam, FieldInputs, GridLookup, RootTip, TextureField, TextureFieldConfig,
+};
 pub use texture_stage::{HairTextureStage, TextureStageOptions, TextureStepReport};
 
 use std::path::PathBuf;

@@ -5,16 +5,20 @@
 //!
 //! The inputs are fixed while the texture is optimised (the geometry is frozen), so the
 //! grid's corner indices, trilinear weights and the orientation encoding are computed once
-//! per groom ([`FieldInputs`]); the forward pass is then a gather, a weighted sum and the
-//! MLP, all candle operations, so `backward` reaches every parameter. Parameters are seeded
+//! per groom ([`FieldInputs`]); the forward pass is then the hash-grid lookup (a weighted sum
+//! of table rows) and the MLP. On the CPU the lookup is one explicit operation with its own
+//! backward ([`crate::hashgrid`]); elsewhere (CUDA) it is a candle gather, multiply and sum
+//! ([`GridLookup`]); both are candle graph operations, so `backward` reaches every parameter,
+//! and they give the same values and gradients (tested). Parameters are seeded
 //! (same seed ⇒ same field), and the dtype is the caller's (f32 for training, f64 for the
 //! finite-difference tests).
 
+use crate::hashgrid::{GridCorners, HashGridLookup};
 use crate::GuideError;
 use candle_core::{DType, Device, Result as CResult, Tensor, Var};
-use candle_nn::optim::{AdamW, Optimizer, ParamsAdamW};
 use glam::{Vec2, Vec3};
 use rand::{Rng, SeedableRng};
+use std::sync::{Arc, OnceLock};
 use strandhead_geom::StrandSet;
 
 /// Sizes of the field.
@@ -99,10 +103,11 @@ impl TextureFieldConfig {
 /// The precomputed, constant inputs of the field for a set of strand points.
 pub struct FieldInputs {
     points: usize,
-    /// (N·L·8) u32 row indices into the stacked tables.
-    corners: Tensor,
-    /// (N, L, 8) trilinear weights.
-    weights: Tensor,
+    /// Per point, level and corner: the row of the stacked tables and its trilinear weight.
+    grid: GridCorners,
+    /// The same as candle tensors ((N·L·8) u32 rows, (N, L, 8) weights) for the
+    /// candle-operations lookup, built on first use.
+    gather: OnceLock<(Tensor, Tensor)>,
     /// (N, 3(1 + 2·octaves)) orientation encoding.
     orientation: Tensor,
 }
@@ -221,10 +226,29 @@ impl FieldInputs {
         }
         Ok(Self {
             points: n,
-            corners: Tensor::from_vec(corners, n * levels * 8, device)?,
-            weights: Tensor::from_vec(weights, (n, levels, 8), device)?.to_dtype(dtype)?,
+            grid: GridCorners {
+                points: n,
+                levels,
+                features: cfg.features,
+                table_size: t,
+                corners: Arc::from(corners),
+                weights: Arc::from(weights),
+            },
+            gather: OnceLock::new(),
             orientation: Tensor::from_vec(enc, (n, width), device)?.to_dtype(dtype)?,
         })
+    }
+
+    /// The corner rows and weights as tensors on the inputs' device, in their dtype.
+    fn gather_tensors(&self) -> CResult<&(Tensor, Tensor)> {
+        if let Some(t) = self.gather.get() {
+            return Ok(t);
+        }
+        let (dev, g) = (self.orientation.device(), &self.grid);
+        let corners = Tensor::from_slice(&g.corners, g.corners.len(), dev)?;
+        let weights =
+            Tensor::from_slice(&g.weights, (g.points, g.levels, 8), dev)?.to_dtype(self.orientation.dtype())?;
+        Ok(self.gather.get_or_init(|| (corners, weights)))
     }
 
     /// Number of points.
@@ -238,9 +262,22 @@ impl FieldInputs {
     }
 }
 
+/// How [`TextureField::forward`] evaluates the hash-grid lookup.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum GridLookup {
+    /// The explicit lookup operation ([`crate::hashgrid`]) on the CPU, candle operations on
+    /// other devices (the explicit operation has no GPU kernel).
+    #[default]
+    Auto,
+    /// Always candle operations (gather, broadcast multiply, sum): the reference the explicit
+    /// operation is tested against, and the before/after baseline of `field_fit_cost`.
+    CandleOps,
+}
+
 /// The field's parameters.
 pub struct TextureField {
     cfg: TextureFieldConfig,
+    lookup: GridLookup,
     /// (L·T, F) stacked hash tables.
     table: Var,
     w1: Var,
@@ -266,6 +303,7 @@ impl TextureField {
         let a2 = 1.0 / (h as f64).sqrt();
         Ok(Self {
             cfg: *cfg,
+            lookup: GridLookup::Auto,
             table: var(uniform(&mut rng, rows * f, 1e-4), &[rows, f])?,
             w1: var(uniform(&mut rng, i * h, a1), &[i, h])?,
             b1: var(uniform(&mut rng, h, a1), &[h])?,
@@ -289,23 +327,40 @@ impl TextureField {
         self.vars().iter().map(|v| v.elem_count()).sum()
     }
 
+    /// Chooses how the hash-grid lookup is evaluated (same values either way).
+    pub fn set_lookup(&mut self, lookup: GridLookup) {
+        self.lookup = lookup;
+    }
+
+    /// The (N, L·F) interpolated hash-grid features of the inputs.
+    fn grid_features(&self, x: &FieldInputs) -> CResult<Tensor> {
+        let g = &x.grid;
+        if (g.levels, g.features, g.table_size) != (self.cfg.levels, self.cfg.features, self.cfg.table_size()) {
+            candle_core::bail!("texture field: inputs were built for another field configuration")
+        }
+        let table = self.table.as_tensor();
+        if self.lookup == GridLookup::Auto && table.device().is_cpu() {
+            return table.apply_op1(HashGridLookup(g.clone()));
+        }
+        let (corners, weights) = x.gather_tensors()?;
+        table
+            .index_select(corners, 0)?
+            .reshape((g.points, g.levels, 8, g.features))?
+            .broadcast_mul(&weights.unsqueeze(3)?)?
+            .sum(2)?
+            .reshape((g.points, g.levels * g.features))
+    }
+
     /// RGB in (0, 1) per input point, (N, 3), differentiable in the parameters.
     pub fn forward(&self, x: &FieldInputs) -> CResult<Tensor> {
-        let (l, f) = (self.cfg.levels, self.cfg.features);
-        let n = x.points;
-        let grid = self
-            .table
-            .as_tensor()
-            .index_select(&x.corners, 0)?
-            .reshape((n, l, 8, f))?
-            .broadcast_mul(&x.weights.unsqueeze(3)?)?
-            .sum(2)?
-            .reshape((n, l * f))?;
+        let grid = self.grid_features(x)?;
         let input = Tensor::cat(&[&grid, &x.orientation], 1)?;
         let hidden = input.matmul(self.w1.as_tensor())?.broadcast_add(self.b1.as_tensor())?.relu()?;
         let logits = hidden.matmul(self.w2.as_tensor())?.broadcast_add(self.b2.as_tensor())?;
-        // σ(x) = 1/(1 + e^−x), from basic operations so that every dtype has a backward.
-        (logits.neg()?.exp()? + 1.0)?.recip()
+        // σ(x) = 1/(1 + e^−x), from basic operations so that every dtype has a backward. The
+        // clamp keeps e^−x finite: at |x| > 30 σ' < 1e−13, and an infinite e^−x would make the
+        // backward 0·∞ = NaN (a large learning rate reached it).
+        (logits.clamp(-30.0, 30.0)?.neg()?.exp()? + 1.0)?.recip()
     }
 
     /// Colours as plain `[r, g, b]` per point.
@@ -352,16 +407,62 @@ impl TextureField {
             .collect();
         let logit: Vec<f32> = mean.iter().map(|m| (m / (1.0 - m)).ln() as f32).collect();
         self.b2.set(&Tensor::from_vec(logit, 3, &dev)?.to_dtype(dtype)?)?;
-        let params = ParamsAdamW { lr: learning_rate, weight_decay: 0.0, ..Default::default() };
-        let mut opt = AdamW::new(self.vars(), params)?;
+        let mut opt = FieldAdam::new(self, learning_rate)?;
         for _ in 0..steps {
             let loss = (self.forward(x)? - &y)?.sqr()?.mean_all()?;
-            opt.backward_step(&loss)?;
+            opt.step(&loss.backward()?)?;
         }
         let err: Vec<f32> = (self.forward(x)? - &y)?.to_dtype(DType::F32)?.flatten_all()?.to_vec1()?;
         let rms = (err.iter().map(|e| (*e as f64).powi(2)).sum::<f64>() / err.len() as f64).sqrt();
         let max = err.iter().fold(0.0f32, |m, e| m.max(e.abs()));
         Ok(FitReport { steps, rms, max: max as f64 })
+    }
+}
+
+/// Adam without weight decay (β₁ = 0.9, β₂ = 0.999, ε = 1e−8, bias-corrected) over a field's
+/// parameters, one pass over each tensor per step. The same update as candle's `AdamW` with
+/// `weight_decay: 0` (tested), without its dozen full-size temporaries per tensor: the hash
+/// tables hold L·T·F = 524 288 values by default and most of a step's time went there.
+/// The moments are kept in f64.
+pub struct FieldAdam {
+    learning_rate: f64,
+    step: i32,
+    state: Vec<(Var, Vec<f64>, Vec<f64>)>,
+}
+
+impl FieldAdam {
+    const BETA1: f64 = 0.9;
+    const BETA2: f64 = 0.999;
+    const EPS: f64 = 1e-8;
+
+    /// Zero moments for every parameter of `field`.
+    pub fn new(field: &TextureField, learning_rate: f64) -> Result<Self, GuideError> {
+        if !(learning_rate > 0.0 && learning_rate.is_finite()) {
+            return Err(GuideError::Input(format!("learning rate {learning_rate} must be positive")));
+        }
+        let state = field.vars().into_iter().map(|v| (v.clone(), vec![0.0; v.elem_count()], vec![0.0; v.elem_count()]));
+        Ok(Self { learning_rate, step: 0, state: state.collect() })
+    }
+
+    /// One update from `grads` (parameters without a gradient are left alone, as candle does).
+    pub fn step(&mut self, grads: &candle_core::backprop::GradStore) -> Result<(), GuideError> {
+        self.step += 1;
+        let lr = self.learning_rate;
+        let scale_m = 1.0 / (1.0 - Self::BETA1.powi(self.step));
+        let scale_v = 1.0 / (1.0 - Self::BETA2.powi(self.step));
+        for (var, m, v) in &mut self.state {
+            let Some(g) = grads.get(var) else { continue };
+            let g: Vec<f64> = g.to_dtype(DType::F64)?.flatten_all()?.to_vec1()?;
+            let mut theta: Vec<f64> = var.as_tensor().to_dtype(DType::F64)?.flatten_all()?.to_vec1()?;
+            for (((p, g), m), v) in theta.iter_mut().zip(&g).zip(m.iter_mut()).zip(v.iter_mut()) {
+                *m = Self::BETA1 * *m + (1.0 - Self::BETA1) * g;
+                *v = Self::BETA2 * *v + (1.0 - Self::BETA2) * g * g;
+                *p -= lr * (*m * scale_m) / ((*v * scale_v).sqrt() + Self::EPS);
+            }
+            let t = Tensor::from_vec(theta, var.shape(), var.device())?.to_dtype(var.dtype())?;
+            var.set(&t)?;
+        }
+        Ok(())
     }
 }
 
@@ -399,7 +500,9 @@ pub fn strand_root_tip(
 }
 
 /// Fits a new field to per-strand root → tip colour ramps (the prior mode's melanin colours),
-/// sampled at `samples` points per strand, with `steps` full-batch Adam steps.
+/// sampled at `samples` points per strand, with `steps` full-batch Adam steps of
+/// `learning_rate`.
+#[allow(clippy::too_many_arguments)]
 pub fn fit_root_tip(
     cfg: &TextureFieldConfig,
     strands: &StrandSet,
@@ -407,6 +510,7 @@ pub fn fit_root_tip(
     colours: &[RootTip],
     samples: usize,
     steps: usize,
+    learning_rate: f64,
     device: &Device,
 ) -> Result<(TextureField, FitReport), GuideError> {
     if colours.len() != strands.num_strands() {
@@ -424,7 +528,7 @@ pub fn fit_root_tip(
         })
         .collect();
     let mut field = TextureField::new(cfg, DType::F32, device)?;
-    let report = field.fit(&x, &target, steps, 1e-2)?;
+    let report = field.fit(&x, &target, steps, learning_rate)?;
     Ok((field, report))
 }
 
@@ -469,9 +573,9 @@ mod tests {
         let x = FieldInputs::new(&cfg, &s, &uv, DType::F32, &Device::Cpu).unwrap();
         assert_eq!(x.len(), 35);
         // Trilinear weights of each point and level sum to 1; indices stay in their level's table.
-        let w = x.weights.sum(2).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let w: Vec<f32> = x.grid.weights.chunks_exact(8).map(|w| w.iter().sum()).collect();
         assert!(w.iter().all(|v| (v - 1.0).abs() < 1e-5));
-        let c = x.corners.to_vec1::<u32>().unwrap();
+        let c = &x.grid.corners;
         let t = cfg.table_size() as u32;
         for (i, idx) in c.iter().enumerate() {
             let level = (i / 8) % cfg.levels;
@@ -514,7 +618,7 @@ mod tests {
             c.iter().zip(g.as_flattened()).map(|(a, b)| a * *b as f64).sum()
         };
         let grads = field.backward(&x, &g).unwrap();
-        let corners = x.corners.to_vec1::<u32>().unwrap();
+        let corners = &x.grid.corners;
         let checks: Vec<(usize, usize)> = vec![
             (0, corners[0] as usize * cfg.features),
             (0, corners[8 * 3 + 5] as usize * cfg.features + 1),
@@ -548,6 +652,128 @@ mod tests {
         assert!(worst < 1e-3);
     }
 
+    fn random_table(field: &TextureField, seed: u64) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let t: Vec<f64> = (0..field.table.elem_count()).map(|_| rng.gen_range(-0.5..0.5)).collect();
+        let t = Tensor::from_vec(t, field.table.shape(), field.table.device()).unwrap();
+        field.table.set(&t.to_dtype(field.table.dtype()).unwrap()).unwrap();
+    }
+
+    fn max_abs_diff(a: &Tensor, b: &Tensor) -> f64 {
+        let d = (a - b).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap();
+        d.to_dtype(DType::F64).unwrap().to_scalar::<f64>().unwrap()
+    }
+
+    /// The explicit lookup (CPU) and the candle-operations lookup give the same colours and
+    /// the same gradients for every parameter, in f64 (to rounding) and f32, on a field with
+    /// both densely indexed and hashed levels.
+    #[test]
+    fn explicit_lookup_matches_candle_operations() {
+        let cfg = TextureFieldConfig {
+            log2_table: 10,
+            levels: 6,
+            base_resolution: 4,
+            max_resolution: 128,
+            seed: 2,
+            ..Default::default()
+        };
+        assert!((cfg.resolution(0) + 1).pow(3) <= 1 << 10 && (cfg.resolution(5) + 1).pow(3) > 1 << 10);
+        let (s, uv) = groom(30, 9);
+        for (dtype, tol) in [(DType::F64, 1e-12), (DType::F32, 2e-6)] {
+            let x = FieldInputs::new(&cfg, &s, &uv, dtype, &Device::Cpu).unwrap();
+            let mut field = TextureField::new(&cfg, dtype, &Device::Cpu).unwrap();
+            random_table(&field, 4);
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+            let g: Vec<[f32; 3]> = (0..x.len()).map(|_| [rng.gen(), rng.gen(), rng.gen()]).collect();
+            let explicit = (field.forward(&x).unwrap(), field.backward(&x, &g).unwrap());
+            field.set_lookup(GridLookup::CandleOps);
+            let reference = (field.forward(&x).unwrap(), field.backward(&x, &g).unwrap());
+            assert!(max_abs_diff(&explicit.0, &reference.0) < tol, "{dtype:?} colours differ");
+            for (i, v) in field.vars().iter().enumerate() {
+                let (a, b) = (explicit.1.get(v).unwrap(), reference.1.get(v).unwrap());
+                let scale = b.abs().unwrap().flatten_all().unwrap().max(0).unwrap();
+                let scale = scale.to_dtype(DType::F64).unwrap().to_scalar::<f64>().unwrap();
+                assert!(scale > 0.0, "parameter {i} has no gradient");
+                let d = max_abs_diff(a, b);
+                assert!(d <= tol * scale.max(1.0), "{dtype:?} parameter {i}: gradients differ by {d} (scale {scale})");
+            }
+        }
+    }
+
+    /// The scatter is the lookup's adjoint, <lookup(t), g> = <t, scatter(g)>, and both ops
+    /// refuse tensors of the wrong shape.
+    #[test]
+    fn scatter_is_the_adjoint_of_the_lookup() {
+        use crate::hashgrid::{HashGridLookup, HashGridScatter};
+        let cfg = TextureFieldConfig { log2_table: 8, levels: 3, max_resolution: 32, ..Default::default() };
+        let (s, uv) = groom(7, 5);
+        let x = FieldInputs::new(&cfg, &s, &uv, DType::F64, &Device::Cpu).unwrap();
+        let g = &x.grid;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut rand = |n: usize, shape: (usize, usize)| {
+            let v: Vec<f64> = (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect();
+            Tensor::from_vec(v, shape, &Device::Cpu).unwrap()
+        };
+        let t = rand(g.rows() * g.features, (g.rows(), g.features));
+        let d = rand(g.points * g.levels * g.features, (g.points, g.levels * g.features));
+        let lhs = (t.apply_op1(HashGridLookup(g.clone())).unwrap() * &d).unwrap().sum_all().unwrap();
+        let rhs = (t.clone() * d.apply_op1(HashGridScatter(g.clone())).unwrap()).unwrap().sum_all().unwrap();
+        let (lhs, rhs) = (lhs.to_scalar::<f64>().unwrap(), rhs.to_scalar::<f64>().unwrap());
+        assert!((lhs - rhs).abs() < 1e-10 * lhs.abs().max(1.0), "{lhs} vs {rhs}");
+        assert!(d.apply_op1(HashGridLookup(g.clone())).is_err());
+        assert!(t.apply_op1(HashGridScatter(g.clone())).is_err());
+    }
+
+    /// Saturated outputs keep finite colours and gradients (no 0·∞ in the sigmoid's backward).
+    #[test]
+    fn saturated_field_has_finite_gradients() {
+        let cfg = TextureFieldConfig { log2_table: 8, levels: 3, max_resolution: 32, ..Default::default() };
+        let (s, uv) = groom(4, 5);
+        let x = FieldInputs::new(&cfg, &s, &uv, DType::F32, &Device::Cpu).unwrap();
+        let field = TextureField::new(&cfg, DType::F32, &Device::Cpu).unwrap();
+        field.b2.set(&Tensor::new(&[-200.0f32, 0.0, 200.0], &Device::Cpu).unwrap()).unwrap();
+        let c = field.colours(&x).unwrap();
+        assert!(c.iter().all(|v| v[0] < 1e-6 && v[2] > 1.0 - 1e-6));
+        let grads = field.backward(&x, &vec![[1.0; 3]; x.len()]).unwrap();
+        for v in field.vars() {
+            let g = grads.get(&v).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            assert!(g.iter().all(|x| x.is_finite()));
+        }
+    }
+
+    /// Five steps of [`FieldAdam`] move every parameter as candle's AdamW (weight decay 0) does.
+    #[test]
+    fn field_adam_matches_candle_adamw() {
+        use candle_nn::optim::{AdamW, Optimizer, ParamsAdamW};
+        let cfg = TextureFieldConfig { log2_table: 8, levels: 3, max_resolution: 32, ..Default::default() };
+        let (s, uv) = groom(10, 6);
+        let x = FieldInputs::new(&cfg, &s, &uv, DType::F64, &Device::Cpu).unwrap();
+        let (a, b) = (
+            TextureField::new(&cfg, DType::F64, &Device::Cpu).unwrap(),
+            TextureField::new(&cfg, DType::F64, &Device::Cpu).unwrap(),
+        );
+        random_table(&a, 6);
+        random_table(&b, 6);
+        let mut ours = FieldAdam::new(&a, 1e-2).unwrap();
+        let params = ParamsAdamW { lr: 1e-2, weight_decay: 0.0, ..Default::default() };
+        let mut theirs = AdamW::new(b.vars(), params).unwrap();
+        let target = Tensor::full(0.3f64, (x.len(), 3), &Device::Cpu).unwrap();
+        for _ in 0..5 {
+            let loss =
+                |f: &TextureField| (f.forward(&x).unwrap() - &target).unwrap().sqr().unwrap().mean_all().unwrap();
+            ours.step(&loss(&a).backward().unwrap()).unwrap();
+            theirs.backward_step(&loss(&b)).unwrap();
+        }
+        for (i, (va, vb)) in a.vars().iter().zip(b.vars()).enumerate() {
+            let moved =
+                max_abs_diff(va.as_tensor(), &TextureField::new(&cfg, DType::F64, &Device::Cpu).unwrap().vars()[i]);
+            assert!(moved > 1e-3, "parameter {i} did not move");
+            let d = max_abs_diff(va.as_tensor(), vb.as_tensor());
+            assert!(d < 1e-9, "parameter {i} differs by {d}");
+        }
+        assert!(FieldAdam::new(&a, 0.0).is_err());
+    }
+
     #[test]
     fn fitted_root_tip_colours_match_per_strand_ramps() {
         // Per-strand colours that vary smoothly over the scalp (as the melanin model's mean
@@ -561,7 +787,7 @@ mod tests {
                 (base, base.map(|c| c * 1.4 + 0.01))
             })
             .collect();
-        let (field, report) = fit_root_tip(&cfg, &s, &uv, &colours, 8, 300, &Device::Cpu).unwrap();
+        let (field, report) = fit_root_tip(&cfg, &s, &uv, &colours, 8, 300, 1e-2, &Device::Cpu).unwrap();
         assert!(report.rms < 0.01, "{report:?}");
         let got = strand_root_tip(&field, &s, &uv, 8).unwrap();
         let worst = got
@@ -570,7 +796,7 @@ mod tests {
             .flat_map(|(g, w)| (0..3).flat_map(move |c| [(g.0[c] - w.0[c]).abs(), (g.1[c] - w.1[c]).abs()]))
             .fold(0.0f32, f32::max);
         assert!(worst < 0.02, "worst root/tip error {worst}");
-        assert!(fit_root_tip(&cfg, &s, &uv, &colours[1..], 8, 1, &Device::Cpu).is_err());
+        assert!(fit_root_tip(&cfg, &s, &uv, &colours[1..], 8, 1, 1e-2, &Device::Cpu).is_err());
     }
 
     #[test]

@@ -13,10 +13,9 @@
 //! with a constant albedo (the head texture field is not part of this crate).
 
 use crate::guidance::{Guidance, GuidanceRequest, ImageBatch, PassKind};
-use crate::texture::{FieldInputs, TextureField, TextureFieldConfig};
+use crate::texture::{FieldAdam, FieldInputs, TextureField, TextureFieldConfig};
 use crate::GuideError;
 use candle_core::{DType, Device};
-use candle_nn::optim::{AdamW, Optimizer, ParamsAdamW};
 use glam::{Vec2, Vec3};
 use rand::SeedableRng;
 use strandhead_geom::prism::{prismatize_into, vertices_per_strand, PrismConfig, Radius};
@@ -141,7 +140,7 @@ pub struct HairTextureStage {
     topo: Topology,
     field: TextureField,
     inputs: FieldInputs,
-    optimiser: AdamW,
+    optimiser: FieldAdam,
     msds_cache: crate::msds::TargetCache,
 }
 
@@ -166,8 +165,7 @@ impl HairTextureStage {
         let p = crate::adapter::check_guides(guides)?;
         let field = TextureField::new(&opts.field, DType::F32, device)?;
         let inputs = FieldInputs::new(&opts.field, guides, root_uv, DType::F32, device)?;
-        let params = ParamsAdamW { lr: opts.learning_rate, weight_decay: 0.0, ..Default::default() };
-        let optimiser = AdamW::new(field.vars(), params)?;
+        let optimiser = FieldAdam::new(&field, opts.learning_rate)?;
         let radius = crate::adapter::prism_radius(opts.scalp_area, guides.num_strands(), opts.radius_scale);
         let mut hair = StrandMesh::new();
         prismatize_into(

@@ -20,6 +20,130 @@ pub struct Config {
     pub dense: DenseConfig,
     pub checkpoint: CheckpointConfig,
     pub output: OutputConfig,
+    pub texture: TextureConfig,
+}
+
+/// The hair texture stage after the pipeline (the CLI runs it with strandhead-guide): the
+/// strand-aware texture field's sizes, the diffusion mode's schedule (ControlNet SDS, then
+/// MSDS) and the prior mode's fit to the melanin colours. The defaults are the paper's
+/// (docs/DIFFUSION.md); `generate --texture-*` flags override them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TextureConfig {
+    /// Prior mode: fit the field to the melanin colours and export the field's colours, as
+    /// the diffusion mode does (off: export the melanin colours directly).
+    pub prior_fit: bool,
+    /// Full-batch Adam steps of the prior-mode fit (on every dense strand).
+    pub prior_fit_steps: usize,
+    /// Points per strand, root to tip, where the prior-mode fit matches the melanin ramp
+    /// and reads the field back (2: exactly the root and the tip colour).
+    pub prior_fit_samples: usize,
+    /// Diffusion mode: points per strand where each dense strand's root/tip colour is read
+    /// from the field (least-squares line through them).
+    pub samples_per_strand: usize,
+    /// Diffusion mode: ControlNet SDS steps (coarse) and MSDS steps after them (fine).
+    pub coarse_steps: usize,
+    pub fine_steps: usize,
+    /// Adam learning rate of the field (both modes).
+    pub lr: f64,
+    /// Prism sides K of the colour pass, and the prism radius relative to the geometry stage's.
+    pub sides: usize,
+    pub radius_scale: f64,
+    /// Side of the rendered colour pass in pixels; 0: the diffusion model's own size (512
+    /// for SD 1.5).
+    pub resolution: usize,
+    /// MSDS: a view keeps its multi-step target for this many steps.
+    pub msds_refresh_every: usize,
+    /// MSDS: the noising timestep range and the DDIM steps back to t = 0.
+    pub msds_t_min: usize,
+    pub msds_t_max: usize,
+    pub msds_ddim_steps: usize,
+    /// MSDS loss weights: mean |x − y| and the VGG perceptual term (with `--vgg`).
+    pub l1_weight: f64,
+    pub vgg_weight: f64,
+    /// Field sizes: hash-grid levels L, features per level F, log2 entries per level T,
+    /// coarsest/finest grid resolution, orientation octaves, MLP hidden width, seed offset.
+    pub field_levels: usize,
+    pub field_features: usize,
+    pub field_log2_table: u32,
+    pub field_base_resolution: usize,
+    pub field_max_resolution: usize,
+    pub field_frequencies: usize,
+    pub field_hidden: usize,
+}
+
+impl Default for TextureConfig {
+    fn default() -> Self {
+        TextureConfig {
+            prior_fit: true,
+            prior_fit_steps: 60,
+            prior_fit_samples: 2,
+            samples_per_strand: 8,
+            coarse_steps: 2000,
+            fine_steps: 5000,
+            lr: 1e-2,
+            sides: 4,
+            radius_scale: 0.5,
+            resolution: 0,
+            msds_refresh_every: 10,
+            msds_t_min: 500,
+            msds_t_max: 510,
+            msds_ddim_steps: 21,
+            l1_weight: 1.0,
+            vgg_weight: 1.0,
+            field_levels: 8,
+            field_features: 2,
+            field_log2_table: 15,
+            field_base_resolution: 16,
+            field_max_resolution: 512,
+            field_frequencies: 4,
+            field_hidden: 64,
+        }
+    }
+}
+
+impl TextureConfig {
+    /// Checks every value; the message names the key (`texture.…`).
+    pub fn validate(&self) -> Result<(), String> {
+        let range = |v: usize, lo: usize, hi: usize, k: &str| -> Result<(), String> {
+            if (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(format!("texture.{k} = {v}: use {lo}..={hi}"))
+            }
+        };
+        range(self.prior_fit_steps, 0, MAX_ITERATIONS, "prior_fit_steps")?;
+        range(self.prior_fit_samples, 2, 64, "prior_fit_samples")?;
+        range(self.samples_per_strand, 2, 64, "samples_per_strand")?;
+        range(self.coarse_steps, 0, MAX_ITERATIONS, "coarse_steps")?;
+        range(self.fine_steps, 0, MAX_ITERATIONS, "fine_steps")?;
+        range(self.sides, 3, 16, "sides")?;
+        if self.resolution != 0 {
+            range(self.resolution, 8, 2048, "resolution")?;
+        }
+        range(self.msds_refresh_every, 1, MAX_ITERATIONS, "msds_refresh_every")?;
+        range(self.msds_t_max, 1, 999, "msds_t_max")?;
+        range(self.msds_t_min, 1, self.msds_t_max, "msds_t_min")?;
+        range(self.msds_ddim_steps, 1, 1000, "msds_ddim_steps")?;
+        range(self.field_levels, 1, 32, "field_levels")?;
+        range(self.field_features, 1, 8, "field_features")?;
+        range(self.field_log2_table as usize, 4, 24, "field_log2_table")?;
+        range(self.field_base_resolution, 1, 1 << 16, "field_base_resolution")?;
+        range(self.field_max_resolution, self.field_base_resolution, 1 << 16, "field_max_resolution")?;
+        range(self.field_frequencies, 0, 16, "field_frequencies")?;
+        range(self.field_hidden, 1, 1024, "field_hidden")?;
+        for (v, k) in [(self.lr, "lr"), (self.radius_scale, "radius_scale")] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("texture.{k} = {v}: must be positive and finite"));
+            }
+        }
+        for (v, k) in [(self.l1_weight, "l1_weight"), (self.vgg_weight, "vgg_weight")] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("texture.{k} = {v}: must be ≥ 0 and finite"));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Preview images (the CLI renders them; rendering every dense strand as prisms would cost
@@ -255,8 +379,14 @@ pub const MAX_ITERATIONS: usize = 1_000_000;
 impl Config {
     /// Parses TOML; `name` appears in errors.
     pub fn from_toml(text: &str, name: &str) -> Result<Config, crate::PipelineError> {
-        let c: Config =
-            toml::from_str(text).map_err(|e| crate::PipelineError::Config(format!("{name}: {}", e.message())))?;
+        let c: Config = toml::from_str(text).map_err(|e| {
+            // The message alone omits the key of a wrongly typed value: add the line it is on.
+            let at = e.span().map(|r| {
+                let line = text[..r.start.min(text.len())].matches('\n').count();
+                format!(" (line {}: `{}`)", line + 1, text.lines().nth(line).unwrap_or("").trim())
+            });
+            crate::PipelineError::Config(format!("{name}: {}{}", e.message(), at.unwrap_or_default()))
+        })?;
         c.validate().map_err(|e| crate::PipelineError::Config(format!("{name}: {e}")))?;
         Ok(c)
     }
@@ -361,7 +491,7 @@ impl Config {
                 return Err(format!("{k} = {v}: must be in [0, 1]"));
             }
         }
-        Ok(())
+        self.texture.validate()
     }
 
     /// Learning rate of optimisation step `step` of `steps`.

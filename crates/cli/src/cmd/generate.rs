@@ -112,6 +112,7 @@ pub fn effective_config(a: &GenerateOptions) -> Result<Config> {
         cfg.optimise.iterations = i;
         cfg.optimise.guided_iterations = i;
     }
+    super::texture::apply_flags(&mut cfg.texture, &a.texture)?;
     cfg.validate().map_err(|e| anyhow::anyhow!("configuration: {e}"))?;
     Ok(cfg)
 }
@@ -163,14 +164,17 @@ pub fn run_with(a: &Args, guidance: Option<Box<dyn GuidanceHook + '_>>, cancel: 
         resume,
         cancel: Some(cancel),
     };
-    let req = Request { prompt: &a.prompt, seed: o.seed, config: cfg.clone(), assets: &assets, codec: None };
+    // The pipeline does not run the texture stage: its checkpoint key must not change with the
+    // [texture] schedule (config.toml keeps the section).
+    let pipeline_cfg = Config { texture: Default::default(), ..cfg.clone() };
+    let req = Request { prompt: &a.prompt, seed: o.seed, config: pipeline_cfg, assets: &assets, codec: None };
     let mut g = strandhead_pipeline::generate(req, hooks).map_err(|e| match e {
         strandhead_pipeline::PipelineError::Cancelled => {
             anyhow::anyhow!("interrupted; nothing was written to {} (continue with --resume)", a.out.display())
         }
         e => anyhow::Error::new(e).context("generating"),
     })?;
-    super::texture::run(&mut g, o, &a.prompt, progress.as_mut(), cancel)?;
+    super::texture::run(&mut g, o, &cfg.texture, &a.prompt, progress.as_mut(), cancel)?;
     let staging = crate::outdir::Staging::new(&a.out)?;
     write_outputs(staging.path(), &mut g, &cfg, !o.no_turntable, progress.as_mut(), cancel)?;
     if cancel.load(Ordering::Relaxed) {
