@@ -1,5 +1,6 @@
 //! Grows every style on the default head and writes a contact sheet:
-//! `cargo run -p strandhead-hair --example sheet -- OUT.png [GUIDES] [STYLE...]`.
+//! `cargo run -p strandhead-hair --example sheet -- OUT.png [GUIDES] [STYLE...]`
+//! (env: VIEW_W view width, DENSE dense strands, COLS columns, COLOR a colour word).
 use strandhead_hair::preview::{contact_sheet, render_views, Scene};
 use strandhead_hair::{grow_guides, metrics, GrowOptions, HairSpec};
 use strandhead_spec::hair_words::Style;
@@ -21,7 +22,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let head = strandhead_head::Head::build(&Default::default(), &assets)?;
     let mut cells = Vec::new();
     for style in styles {
-        let spec = HairSpec::for_style(style);
+        let mut spec = HairSpec::for_style(style);
+        // COLOR=<colour word> renders every style in that colour (colour checks).
+        if let Ok(name) = std::env::var("COLOR") {
+            spec.color = strandhead_spec::hair_words::color_by_name(&name).ok_or(format!("unknown colour {name}"))?;
+        }
         let t = std::time::Instant::now();
         let g = grow_guides(&head, &spec, &GrowOptions { guides, points: 100, seed: 1 })?;
         let dt = t.elapsed().as_secs_f32();

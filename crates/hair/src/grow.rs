@@ -42,6 +42,8 @@ const FACE_GROWTH_CLEARANCE: f32 = 0.004;
 /// Stand-off of the centreline's hair layer before it thickens (metres): above
 /// [`HEAD_CLEARANCE`], so the final push only catches the curls' inner turns.
 const LAYER_BASE: f32 = 0.0019;
+/// Afro: the shallowest a strand reaches into the ball, as a fraction of its thickness.
+const ENV_DEPTH_MIN: f32 = 0.7;
 /// Centreline samples per strand used for clumping and curling.
 const FINE: usize = 400;
 
@@ -518,8 +520,8 @@ struct Grower<'a> {
     /// Direction-noise amplitude: the style's, reduced for straight hair whose
     /// curvature budget (C_target) leaves little room for wiggle.
     noise: f32,
-    /// Rounded volume: ellipsoid centre and semi-axes (afro).
-    envelope: Option<(Vec3, Vec3)>,
+    /// Rounded volume: ellipsoid centre, semi-axes and thickness outside the skull (afro).
+    envelope: Option<(Vec3, Vec3, f32)>,
     /// Varies the envelope and the hem per place, so outlines are not ruled.
     outline_noise: SmoothNoise,
     /// The head's bounding box (for [`push_out`]).
@@ -546,12 +548,14 @@ impl<'a> Grower<'a> {
         let n = g.normalize_or(dir);
         let noise = p.noise * (p.c_target / 0.05).clamp(0.3, 1.0);
         let envelope = p.envelope.map(|t| {
+            // Strands reach ENV_DEPTH_MIN..1 of the thickness: the mean reach is the asked one.
+            let t = t / (0.5 * (1.0 + ENV_DEPTH_MIN));
             let (lo, hi) =
                 head.scalp_mesh().bounds().unwrap_or((lay.c - Vec3::splat(lay.r), lay.c + Vec3::splat(lay.r)));
             let half = 0.5 * (hi - lo);
             let centre = Vec3::new(lay.c.x, lay.c.y + 0.1 * lay.r, 0.5 * (lo.z + hi.z) - 0.05 * lay.r);
             let semi = Vec3::new(half.x + t, (lay.lm.crown.y - centre.y) + t, half.z + t);
-            (centre, semi)
+            (centre, semi, t)
         });
         let outline_noise = SmoothNoise::new(seed ^ 0x0e7e, 0.09);
         Grower {
@@ -649,7 +653,7 @@ impl<'a> Grower<'a> {
             Flow::Radial => {
                 // Out of the ball's centre; the front lifts off the forehead instead of
                 // growing over the face.
-                let centre = self.envelope.map_or(c - Vec3::Y * 0.25 * r, |(e, _)| e);
+                let centre = self.envelope.map_or(c - Vec3::Y * 0.25 * r, |(e, _, _)| e);
                 let front = smoothstep(0.3 * r, 0.8 * r, rq.z);
                 (p - centre).normalize_or(root.normal) + Vec3::Y * (0.1 + 0.6 * front)
             }
@@ -676,6 +680,11 @@ impl<'a> Grower<'a> {
         // a per-strand spread (the tips feather).
         let hem_shift = self.p.hem_jitter * (0.6 * self.outline_noise.at(root.position) + rng.gen_range(-0.7..0.7));
         let env_scale = 1.0 + 0.05 * self.outline_noise.at(root.position * 1.7) + rng.gen_range(-0.025..0.025);
+        // Each strand reaches its own depth into the ball: coils wind the same number of
+        // turns per strand (neighbours in step by point index, CS_ori), so at a given
+        // distance out their phases differ and do not line up into rings. The outline is
+        // the deepest strands'.
+        let env_depth = if self.envelope.is_some() { rng.gen_range(ENV_DEPTH_MIN..1.0) } else { 1.0 };
         let h = (max_len / 160.0).clamp(0.0001, 0.003);
         // Per-strand noise: two slow sinusoids in random directions.
         let rv = |r: &mut ChaCha8Rng| Vec3::new(r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0));
@@ -783,7 +792,8 @@ impl<'a> Grower<'a> {
                     break;
                 }
             }
-            if let Some((centre, semi)) = self.envelope {
+            if let Some((centre, semi, thick)) = self.envelope {
+                let semi = semi - Vec3::splat(thick * (1.0 - env_depth));
                 if ((next - centre) / semi).length() > env_scale && s > 0.01 {
                     break;
                 }

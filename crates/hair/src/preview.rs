@@ -94,6 +94,7 @@ fn render_view(scene: &Scene, view: View, w: u32, h: u32, (lo, hi): (Vec3, Vec3)
     // Head: smooth-shaded triangles.
     let normals = scene.head.vertex_normals();
     let skin = scene.skin_srgb.map(to_lin);
+    let scalp_shadow = scalp_shadow(scene);
     for f in &scene.head.faces {
         let idx = f.map(|i| i as usize);
         let pv = idx.map(|i| project(scene.head.positions[i]));
@@ -123,7 +124,8 @@ fn render_view(scene: &Scene, view: View, w: u32, h: u32, (lo, hi): (Vec3, Vec3)
                     let lambert = n.dot(light).max(0.0);
                     let rim = 0.25 + 0.75 * n.dot(toward).max(0.0);
                     let s = 0.18 + 0.82 * lambert * rim;
-                    color[k] = skin.map(|c| c * s);
+                    let shadow = w0 * scalp_shadow[idx[0]] + w1 * scalp_shadow[idx[1]] + w2 * scalp_shadow[idx[2]];
+                    color[k] = skin.map(|c| c * s * (1.0 - shadow));
                 }
             }
         }
@@ -190,6 +192,36 @@ fn render_view(scene: &Scene, view: View, w: u32, h: u32, (lo, hi): (Vec3, Vec3)
         }
     }
     img
+}
+
+/// Cell size of the hair-point count behind [`scalp_shadow`] (metres).
+const SHADOW_CELL: f32 = 0.004;
+/// Hair points in a vertex's cell at which the scalp is fully shaded.
+const SHADOW_FULL: f32 = 60.0;
+
+/// How much hair shades each head vertex (0 none .. 0.7): the count of hair points in the
+/// 4 mm cells at the vertex and 4 mm out along its normal. Scalp showing between strands
+/// is in the hair's shadow; lit at full strength it read as speckles through short hair,
+/// where a preview's few thousand strands cannot cover the skin.
+fn scalp_shadow(scene: &Scene) -> Vec<f32> {
+    let key = |p: Vec3| (p / SHADOW_CELL).floor().as_ivec3().to_array();
+    let mut count: std::collections::HashMap<[i32; 3], u32> = std::collections::HashMap::new();
+    for strand in scene.hair.iter() {
+        for p in strand {
+            *count.entry(key(*p)).or_default() += 1;
+        }
+    }
+    let normals = scene.head.vertex_normals();
+    scene
+        .head
+        .positions
+        .iter()
+        .zip(&normals)
+        .map(|(p, n)| {
+            let c = [0.0, 0.5, 1.0].iter().map(|&f| count.get(&key(*p + *n * (f * SHADOW_CELL))).copied().unwrap_or(0));
+            0.7 * (c.sum::<u32>() as f32 / SHADOW_FULL).min(1.0)
+        })
+        .collect()
 }
 
 /// Front, side and back views side by side, each `w` × `h`.
