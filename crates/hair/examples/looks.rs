@@ -1,5 +1,6 @@
 //! Numbers behind the looks problems the contact sheet shows, per style:
-//! `cargo run --release -p strandhead-hair --example looks -- [GUIDES] [STYLE...]`.
+//! `cargo run --release -p strandhead-hair --example looks -- [GUIDES] [STYLE...]`
+//! (`PROMPTS=file` grows the hair of each prompt line instead).
 //! - hook: fraction of guides whose last 5 % rises while the tip is below the root, then of
 //!   dense strands hanging 5 cm or more whose last 5 % is within 17° of horizontal or rises;
 //! - fin: for a strip (mohawk), the x half-width of the tips over that of the roots;
@@ -20,11 +21,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let assets = strandhead_head::Assets::locate_or_fetch(None)?;
     let head = strandhead_head::Head::build(&Default::default(), &assets)?;
-    for style in styles {
-        if style == Style::Bald {
+    // PROMPTS=file: one prompt per line instead of the styles' default specs.
+    let specs: Vec<(String, HairSpec)> = match std::env::var("PROMPTS") {
+        Ok(file) => std::fs::read_to_string(&file)?
+            .lines()
+            .filter(|l| !l.trim().is_empty())
+            .map(|l| strandhead_spec::parse_prompt(l).map(|s| (l.chars().take(40).collect(), s.hair)))
+            .collect::<Result<_, _>>()?,
+        Err(_) => styles.iter().map(|&s| (s.name().to_string(), HairSpec::for_style(s))).collect(),
+    };
+    for (name, spec) in specs {
+        if spec.is_bald() {
             continue;
         }
-        let spec = HairSpec::for_style(style);
         let g = grow_guides(&head, &spec, &GrowOptions { guides, points: 100, seed: 1 })?;
         let uv: Vec<_> = g.roots.iter().map(|r| r.uv).collect();
         let m = metrics::measure(&head, &g.strands, &uv, &spec);
@@ -67,8 +76,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             cross += a.dot(b).clamp(-1.0, 1.0).acos().to_degrees() as f64;
         }
         println!(
-            "{:16} C {:.4}/{:.3} cs {:.3} clear {:.2}mm face {:.4} hook {:.3}/{:.3} fin {:.2} cross {:.1}deg jumps {} len {:.3}",
-            style.name(),
+            "{:40} C {:.4}/{:.3} cs {:.3} clear {:.2}mm face {:.4} hook {:.3}/{:.3} fin {:.2} cross {:.1}deg jumps {} len {:.3}",
+            name,
             m.c_mean,
             m.c_target,
             m.cs_ori,
