@@ -26,6 +26,7 @@ pub mod frame;
 pub mod loss;
 pub mod model;
 pub mod nst;
+pub mod pca;
 pub mod train;
 pub mod weights;
 

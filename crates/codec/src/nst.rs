@@ -12,7 +12,7 @@ use crate::fast::{DecoderTape, FastDecoder};
 use crate::frame::{check_frames, to_local, RootFrame};
 use crate::loss::{fit_loss_host, strand_loss, target_oc, HostTarget, LossWeights};
 use crate::model::{local_points_host, local_points_tensor, StrandCodec};
-use crate::train::{error_stats, scheduled_lr, ErrorStats};
+use crate::train::{error_stats, lr_at_progress, scheduled_lr, ErrorStats};
 use crate::CodecError;
 use candle_core::{DType, Device, Tensor, Var};
 use candle_nn::optim::{AdamW, Optimizer, ParamsAdamW};
@@ -68,7 +68,7 @@ pub struct FitConfig {
 impl Default for FitConfig {
     fn default() -> Self {
         FitConfig {
-            resolution: 64,
+            resolution: 128,
             kind: NstKind::Direct,
             steps: 400,
             lr: 0.02,
@@ -701,7 +701,14 @@ fn fit_direct_fast(
         }
         fast.backward(&mut tape, &gpts, &mut gz)?;
         bil.scatter_host(&gz, c, &mut gmap);
-        adam.step(map, &gmap, scheduled_lr(cfg.lr, &cfg.lr_drops, step, cfg.steps));
+        // Progress through the schedule: by steps, or by the time budget when that binds
+        // first (so a time-limited fit still takes its learning-rate drops). With an
+        // infinite budget (the pipeline) the schedule is by steps only and deterministic.
+        let mut progress_frac = step as f64 / cfg.steps as f64;
+        if cfg.max_seconds.is_finite() && cfg.max_seconds > 0.0 {
+            progress_frac = progress_frac.max(start.elapsed().as_secs_f64() / cfg.max_seconds);
+        }
+        adam.step(map, &gmap, lr_at_progress(cfg.lr, &cfg.lr_drops, progress_frac));
         steps_done = step + 1;
         if step % cfg.log_every.max(1) == 0 || steps_done == cfg.steps {
             let p = FitStep {

@@ -184,6 +184,11 @@ pub fn scheduled_lr(base: f64, drops: &[(f64, f64)], step: usize, steps: usize) 
     drops.iter().filter(|(at, _)| step as f64 >= at * steps as f64).fold(base, |lr, (_, f)| lr * f)
 }
 
+/// The learning rate of the step schedule at a fraction `progress` of the run.
+pub fn lr_at_progress(base: f64, drops: &[(f64, f64)], progress: f64) -> f64 {
+    drops.iter().filter(|(at, _)| progress >= *at).fold(base, |lr, (_, f)| lr * f)
+}
+
 /// Trains a codec on `train`, evaluates on `heldout`; `progress` receives one line per
 /// logged step.
 pub fn train(

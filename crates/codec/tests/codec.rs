@@ -227,16 +227,34 @@ fn nst_fit_improves_and_round_trips() {
 }
 
 /// Held-out reconstruction with the committed weights on synthetic strands from a seed
-/// never used in training (training uses seed 1, its held-out set seed 1 000 004). The
-/// thresholds are the measured values of the committed codec with a small margin, NOT the
-/// issue's targets (mean < 2 mm, p95 < 6 mm), which this codec misses: see docs/CODEC.md.
+/// never used in fitting it (the corpus uses seed 1, its held-out set seed 1 000 004). The
+/// thresholds are the measured values of the committed codec with a small margin
+/// (docs/CODEC.md has the full held-out table, library grooms included).
 #[test]
 fn committed_codec_heldout_reconstruction() {
     let codec = weights::load_default().unwrap();
     let held = corpus::synthetic(1200, 777);
     let (all, by_class) = strandhead_codec::train::evaluate(&codec, &held).unwrap();
-    assert!(all.mean_m < 0.0035, "held-out mean {} mm", all.mean_m * 1e3);
-    assert!(all.p95_m < 0.010, "held-out p95 {} mm", all.p95_m * 1e3);
+    eprintln!("held-out mean {:.3} mm p95 {:.3} mm", all.mean_m * 1e3, all.p95_m * 1e3);
+    for c in &by_class {
+        eprintln!(
+            "  {:?}: mean {:.3} mm p95 {:.3} mm curvature err {:.4}",
+            c.class,
+            c.stats.mean_m * 1e3,
+            c.stats.p95_m * 1e3,
+            c.stats.curvature_abs_err
+        );
+    }
+    // The targets (mean < 2 mm, p95 < 6 mm), per class too.
+    assert!(all.mean_m < 0.002 && all.p95_m < 0.006, "held-out mean {} / p95 {} mm", all.mean_m * 1e3, all.p95_m * 1e3);
+    // Measured (session 4 committed codec) with a margin: all 0.46 / 2.0 mm.
+    assert!(all.mean_m < 0.0006, "held-out mean {} mm", all.mean_m * 1e3);
+    assert!(all.p95_m < 0.0025, "held-out p95 {} mm", all.p95_m * 1e3);
+    for c in &by_class {
+        assert!(c.stats.mean_m < 0.002 && c.stats.p95_m < 0.006, "{:?}: {:?}", c.class, c.stats);
+    }
     let straight = by_class.iter().find(|c| c.class == corpus::Curliness::Straight).unwrap();
-    assert!(straight.stats.mean_m < 0.0012, "straight mean {} mm", straight.stats.mean_m * 1e3);
+    assert!(straight.stats.mean_m < 0.0002, "straight mean {} mm", straight.stats.mean_m * 1e3);
+    let coily = by_class.iter().find(|c| c.class == corpus::Curliness::Coily).unwrap();
+    assert!(coily.stats.curvature_abs_err < 0.2, "coily curvature error {}", coily.stats.curvature_abs_err);
 }

@@ -67,8 +67,15 @@ fn fast_decoder_matches_candle() {
 /// `L = Σ g · decode(z)`, on the committed codec's weights.
 #[test]
 fn fast_decoder_gradient_matches_finite_differences() {
-    let codec = weights::load_default().unwrap();
-    let fast = FastDecoder::<f64>::from_codec(&codec).unwrap();
+    // The committed codec (linear) and a nonlinear one (two SiLU layers + skip).
+    let mlp = CodecConfig { decoder_hidden: 40, encoder_hidden: 16, encoder_layers: 1, ..CodecConfig::default() };
+    for codec in [weights::load_default().unwrap(), StrandCodec::init(mlp, 12).unwrap()] {
+        fd_check(&codec);
+    }
+}
+
+fn fd_check(codec: &StrandCodec) {
+    let fast = FastDecoder::<f64>::from_codec(codec).unwrap();
     let (n, l) = (3, codec.latent_dim());
     let z = random(n * l, 8, 1.5);
     let g = random(n * 297, 9, 1.0);

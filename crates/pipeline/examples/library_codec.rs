@@ -48,9 +48,33 @@ fn eval(codec: &StrandCodec, c: &Corpus) -> f64 {
     train::evaluate(codec, c).unwrap().0.mean_m * 1e3
 }
 
+/// Held-out table rows: per corpus (synthetic, then each held-out prompt) and class.
+fn heldout_table(codec: &StrandCodec, held: &Corpus, held_lib: &[Corpus]) -> serde_json::Value {
+    let mut rows = Vec::new();
+    let names = std::iter::once("synthetic (8000, seed 1000004)").chain(HELD_PROMPTS.iter().copied());
+    for (name, c) in names.zip(std::iter::once(held).chain(held_lib)) {
+        let (all, by_class) = train::evaluate(codec, c).unwrap();
+        let row = |class: &str, s: &strandhead_codec::train::ErrorStats| {
+            serde_json::json!({"set": name, "class": class, "strands": s.strands, "mean_mm": s.mean_m * 1e3,
+                "p95_mm": s.p95_m * 1e3, "curvature_abs_err": s.curvature_abs_err, "curvature_mean": s.curvature_mean})
+        };
+        rows.push(row("all", &all));
+        for cs in &by_class {
+            rows.push(row(cs.class.name(), &cs.stats));
+        }
+    }
+    serde_json::Value::Array(rows)
+}
+
 fn main() {
-    let a: Vec<String> = std::env::args().collect();
-    let out = std::path::PathBuf::from(a.get(1).expect("usage: library_codec OUT.safetensors [STEPS]"));
+    let mut a: Vec<String> = std::env::args().collect();
+    // `--pca K`: fit the linear (PCA) codec of size K instead of training the MLP codec.
+    let pca_k: Option<usize> = a.iter().position(|s| s == "--pca").map(|i| {
+        let k = a[i + 1].parse().expect("--pca K");
+        a.drain(i..i + 2);
+        k
+    });
+    let out = std::path::PathBuf::from(a.get(1).expect("usage: library_codec [--pca K] OUT.safetensors [STEPS]"));
     let steps: usize = a.get(2).map(|s| s.parse().unwrap()).unwrap_or(2000);
     let assets = strandhead_head::Assets::locate_or_fetch(None).unwrap();
     let mut train_set = corpus::synthetic(60_000, 1);
@@ -61,6 +85,23 @@ fn main() {
         train_set.extend(&c);
     }
     let held_lib: Vec<Corpus> = HELD_PROMPTS.iter().map(|p| library(p, 0, 3000, &assets)).collect();
+    if let Some(k) = pca_k {
+        let t = std::time::Instant::now();
+        let space = if std::env::var("PCA_SPACE").as_deref() == Ok("displacements") {
+            strandhead_codec::pca::PcaSpace::Displacements
+        } else {
+            strandhead_codec::pca::PcaSpace::Points
+        };
+        let pca = strandhead_codec::pca::Pca::fit(&train_set.disp, 0.005, space).unwrap();
+        let codec = pca.to_codec(k, -6.0).unwrap();
+        let secs = t.elapsed().as_secs_f64();
+        weights::save(&codec, &out).unwrap();
+        let json = serde_json::json!({"kind": "pca", "space": format!("{space:?}"), "latent": k, "train_strands": train_set.len(), "fit_seconds": secs,
+            "explained_variance": pca.explained(k), "heldout": heldout_table(&codec, &held, &held_lib)});
+        std::fs::write(out.with_extension("report.json"), serde_json::to_string_pretty(&json).unwrap()).unwrap();
+        println!("{}", serde_json::to_string_pretty(&json).unwrap());
+        return;
+    }
     let cfg = TrainConfig {
         codec: strandhead_codec::CodecConfig { decoder_hidden: 256, encoder_hidden: 256, ..Default::default() },
         seed: 1,

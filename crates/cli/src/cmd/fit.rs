@@ -25,7 +25,7 @@ pub struct Args {
     #[arg(long)]
     pub codec: Option<PathBuf>,
     /// Latent map side length in texels.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 128)]
     pub resolution: usize,
     /// Adam steps.
     #[arg(long, default_value_t = 400)]
@@ -37,6 +37,14 @@ pub struct Args {
     /// Fourier encoding).
     #[arg(long, default_value = "direct")]
     pub kind: String,
+    /// Initial Adam learning rate (dropped ×0.3 at 50 % and 80 % of the steps or of
+    /// --max-seconds, whichever comes first).
+    #[arg(long, default_value_t = 0.02)]
+    pub lr: f64,
+    /// Initialise the map by the smoothed least-squares solve of the encoder latents with
+    /// this smoothness weight instead of the splat average (0: splat).
+    #[arg(long, default_value_t = 0.0)]
+    pub init_smoothness: f64,
     /// Seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -46,6 +54,12 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<()> {
+    if !(a.lr.is_finite() && a.lr > 0.0) {
+        bail!("--lr {}: must be positive and finite", a.lr);
+    }
+    if !(a.init_smoothness.is_finite() && a.init_smoothness >= 0.0) {
+        bail!("--init-smoothness {}: must be zero or positive", a.init_smoothness);
+    }
     let kind = match a.kind.as_str() {
         "direct" => NstKind::Direct,
         "fourier" => NstKind::Fourier { frequencies: 6, hidden: 64 },
@@ -91,6 +105,8 @@ pub fn run(a: Args) -> Result<()> {
         steps: a.steps,
         max_seconds: a.max_seconds,
         kind,
+        lr: a.lr,
+        init_solve_smoothness: if a.init_smoothness > 0.0 { Some(a.init_smoothness) } else { None },
         seed: a.seed,
         ..FitConfig::default()
     };
