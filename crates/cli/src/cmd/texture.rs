@@ -7,10 +7,11 @@
 //!   (`texture.coarse_steps`, paper 2000) and then MSDS (`texture.fine_steps`, paper 5000;
 //!   L1 + VGG perceptual with `--vgg DIR`, L1 only otherwise), and every dense strand's
 //!   root/tip colour is read from the field.
-//! - Prior mode (default): the same field is fitted to the melanin colours of every dense
-//!   strand (at its root and tip, `texture.prior_fit_samples`), and the exported colours are
-//!   the field's, so both modes export the same way. `--no-texture-field` (or
-//!   `texture.prior_fit = false`) exports the melanin colours directly.
+//! - Prior mode with `--texture-field` (or `texture.prior_fit = true`): the same field is
+//!   fitted to the melanin colours of every dense strand (at its root and tip,
+//!   `texture.prior_fit_samples`), and the exported colours are the field's, so both modes
+//!   export the same way. Off by default: on the default run it costs 13 s on the shared
+//!   2-core machine (docs/DIFFUSION.md), and the melanin colours are then exported directly.
 
 use anyhow::{bail, Context, Result};
 use glam::Vec2;
@@ -40,10 +41,10 @@ pub struct TextureArgs {
     /// for MSDS's perceptual loss; without it MSDS uses L1 only.
     #[arg(long, value_name = "DIR")]
     pub vgg: Option<PathBuf>,
-    /// Prior mode: export the melanin colours directly instead of fitting the texture field
-    /// to them (texture.prior_fit = false).
+    /// Prior mode: fit the strand-aware texture field to the melanin colours of every dense
+    /// strand and export the field's colours, as the diffusion mode does (texture.prior_fit).
     #[arg(long)]
-    pub no_texture_field: bool,
+    pub texture_field: bool,
 }
 
 /// Applies the flags to the config's `[texture]` section (flags win), then checks it.
@@ -57,8 +58,8 @@ pub fn apply_flags(t: &mut TextureConfig, a: &TextureArgs) -> Result<()> {
     if let Some(v) = a.texture_lr {
         t.lr = v;
     }
-    if a.no_texture_field {
-        t.prior_fit = false;
+    if a.texture_field {
+        t.prior_fit = true;
     }
     t.validate().map_err(|e| {
         let flag = [("coarse_steps", "--texture-coarse"), ("fine_steps", "--texture-fine"), ("lr", "--texture-lr")]
@@ -283,7 +284,7 @@ mod tests {
         assert_eq!(msds_options(&t), MsdsOptions::default());
         assert_eq!((t.coarse_steps, t.fine_steps, t.sides), (stage.coarse_steps, stage.fine_steps, stage.sides));
         assert_eq!((t.lr, t.radius_scale as f32, t.resolution), (stage.learning_rate, stage.radius_scale, 0));
-        assert!(stage.render_size.is_none() && t.prior_fit);
+        assert!(stage.render_size.is_none() && !t.prior_fit);
     }
 
     fn options(config: Option<PathBuf>, texture: TextureArgs) -> super::super::generate::GenerateOptions {
@@ -304,20 +305,20 @@ mod tests {
         };
         let good = write(
             "good.toml",
-            "[texture]\ncoarse_steps = 30\nfine_steps = 70\nmsds_refresh_every = 5\nvgg_weight = 0.5\nfield_hidden = 32\nprior_fit = false\n",
+            "[texture]\ncoarse_steps = 30\nfine_steps = 70\nmsds_refresh_every = 5\nvgg_weight = 0.5\nfield_hidden = 32\nprior_fit = true\n",
         );
         let c = effective_config(&options(Some(good.clone()), TextureArgs::default())).unwrap().texture;
         assert_eq!((c.coarse_steps, c.fine_steps, c.msds_refresh_every, c.field_hidden), (30, 70, 5, 32));
-        assert_eq!((c.vgg_weight, c.prior_fit, c.lr), (0.5, false, 0.01));
+        assert_eq!((c.vgg_weight, c.prior_fit, c.lr), (0.5, true, 0.01));
         assert_eq!(msds_options(&c).refresh_every, 5);
         let flags = TextureArgs { texture_coarse: Some(3), texture_lr: Some(0.2), ..Default::default() };
         let c = effective_config(&options(Some(good), flags)).unwrap().texture;
         assert_eq!((c.coarse_steps, c.fine_steps, c.lr), (3, 70, 0.2));
-        // No file: the defaults; --no-texture-field switches the prior fit off.
+        // No file: the defaults; --texture-field switches the prior fit on.
         let c = effective_config(&options(None, TextureArgs::default())).unwrap().texture;
         assert_eq!(c, TextureConfig::default());
-        let off = TextureArgs { no_texture_field: true, ..Default::default() };
-        assert!(!effective_config(&options(None, off)).unwrap().texture.prior_fit);
+        let on = TextureArgs { texture_field: true, ..Default::default() };
+        assert!(effective_config(&options(None, on)).unwrap().texture.prior_fit);
         for (name, text, key) in [
             ("unknown.toml", "[texture]\ncoarse_step = 5\n", "coarse_step"),
             ("refresh.toml", "[texture]\nmsds_refresh_every = 0\n", "texture.msds_refresh_every"),
