@@ -152,13 +152,11 @@ impl HairGeometrySds {
 
     /// The camera of step `step` (seeded per step).
     pub fn view_of_step(&self, step: usize) -> HeadView {
-        let mut rng =
-            rand_chacha::ChaCha8Rng::seed_from_u64(self.opts.seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-        self.opts.sampler.sample(&mut rng)
+        view_of_step(&self.opts.sampler, self.opts.seed, step, 0x9E37_79B9_7F4A_7C15)
     }
 
     fn size(&self) -> usize {
-        self.opts.render_size.unwrap_or_else(|| self.guidance.preferred_size())
+        render_side(self.opts.render_size, self.guidance.as_ref())
     }
 
     /// Renders the normal and depth passes of head + prismatized `guides` seen from `view`
@@ -327,4 +325,16 @@ pub(crate) fn check_guides(guides: &StrandSet) -> Result<usize, GuideError> {
         return Err(GuideError::Input("guide strands need at least 2 points".into()));
     }
     Ok(p)
+}
+
+/// The camera of `step` drawn from `sampler`, seeded by (`seed`, `step`); `salt` keeps the
+/// stages' camera sequences apart.
+pub(crate) fn view_of_step(sampler: &HeadCameraSampler, seed: u64, step: usize, salt: u64) -> HeadView {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ (step as u64).wrapping_mul(salt));
+    sampler.sample(&mut rng)
+}
+
+/// The render side: the configured one, else the guidance's preferred size.
+pub(crate) fn render_side(configured: Option<usize>, guidance: &(dyn Guidance + Send)) -> usize {
+    configured.unwrap_or_else(|| guidance.preferred_size())
 }

@@ -17,7 +17,6 @@ use crate::texture::{FieldAdam, FieldInputs, TextureField, TextureFieldConfig};
 use crate::GuideError;
 use candle_core::{DType, Device};
 use glam::{Vec2, Vec3};
-use rand::SeedableRng;
 use strandhead_geom::prism::{prismatize_into, vertices_per_strand, PrismConfig, Radius};
 use strandhead_geom::{StrandMesh, StrandSet, TriMesh};
 use strandhead_render::{
@@ -228,13 +227,11 @@ impl HairTextureStage {
 
     /// The camera of step `step` (seeded per step).
     pub fn view_of_step(&self, step: usize) -> HeadView {
-        let mut rng =
-            rand_chacha::ChaCha8Rng::seed_from_u64(self.opts.seed ^ (step as u64).wrapping_mul(0xD1B5_4A32_D192_ED03));
-        self.opts.sampler.sample(&mut rng)
+        crate::adapter::view_of_step(&self.opts.sampler, self.opts.seed, step, 0xD1B5_4A32_D192_ED03)
     }
 
     fn size(&self) -> usize {
-        self.opts.render_size.unwrap_or_else(|| self.guidance.preferred_size())
+        crate::adapter::render_side(self.opts.render_size, self.guidance.as_ref())
     }
 
     /// Per-point colours → per-vertex attributes (head albedo, then each point's colour on its
