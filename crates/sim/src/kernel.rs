@@ -439,6 +439,8 @@ fn collide(p: &mut Vec3, margin: f32, cache_q: &mut Vec3, cache_r: &mut f32, old
 /// and points outside it use `√(L² + 1)`. A point with clearance `c` above its margin at
 /// `q` is then outside the margin within `min(c / L, block)` of `q`.
 ///
+/// Cells with a refinement brick (`SdfGrid::bricks`) count with their sub-cells' bounds.
+///
 /// Every level's radius is proven on its own, so the largest of them holds. Small blocks
 /// give tight bounds near sharp features (ears reach 2.7 per cell, the scalp is close to 1;
 /// a single global bound was useless); large blocks let hair hanging centimetres away
@@ -483,6 +485,27 @@ impl SdfSkip {
         let b = Self::BLOCK;
         let blocks = [(nx - 1).div_ceil(b), (ny - 1).div_ceil(b), (nz - 1).div_ceil(b)];
         let at = |i: usize, j: usize, k: usize| g.values[i + nx * (j + ny * k)];
+        // Refinement bricks (see `SdfGrid::bricks`): a cell with one is interpolated in
+        // its sub-cells, so its bound is the sub-cells' (per cell width: × factor). The
+        // validity rules are the grid's own: a malformed brick set is not used by it.
+        let br = &g.bricks;
+        let m = br.factor + 1;
+        let bricks_used = !br.cell_brick.is_empty()
+            && br.cell_brick.len() == (nx - 1) * (ny - 1) * (nz - 1)
+            && (2..=strandhead_geom::sdf::MAX_BRICK_FACTOR).contains(&br.factor);
+        if bricks_used && br.values.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let brick_of = |i: usize, j: usize, k: usize| -> Option<&[f32]> {
+            if !bricks_used {
+                return None;
+            }
+            let b = br.cell_brick[i + (nx - 1) * (j + (ny - 1) * k)];
+            if b == strandhead_geom::sdf::NO_BRICK || (b as usize + 1) * m * m * m > br.values.len() {
+                return None;
+            }
+            Some(&br.values[b as usize * m * m * m..(b as usize + 1) * m * m * m])
+        };
         // Per finest block: the largest cell bound (cells with a corner above 0).
         let own: Vec<f32> = (0..blocks[0] * blocks[1] * blocks[2])
             .into_par_iter()
@@ -492,15 +515,21 @@ impl SdfSkip {
                 for k in bz * b..((bz + 1) * b).min(nz - 1) {
                     for j in by * b..((by + 1) * b).min(ny - 1) {
                         for i in bx * b..((bx + 1) * b).min(nx - 1) {
-                            let c: [f32; 8] =
-                                std::array::from_fn(|e| at(i + (e & 1), j + ((e >> 1) & 1), k + (e >> 2)));
-                            if !c.iter().any(|&v| v > 0.0) {
-                                continue;
+                            if let Some(v) = brick_of(i, j, k) {
+                                let r = m - 1;
+                                for (sk, sj, si) in
+                                    (0..r).flat_map(|z| (0..r).flat_map(move |y| (0..r).map(move |x| (z, y, x))))
+                                {
+                                    let c: [f32; 8] = std::array::from_fn(|e| {
+                                        v[si + (e & 1) + m * (sj + ((e >> 1) & 1) + m * (sk + (e >> 2)))]
+                                    });
+                                    worst = worst.max(cell_bound(&c) * r as f32);
+                                }
+                            } else {
+                                let c: [f32; 8] =
+                                    std::array::from_fn(|e| at(i + (e & 1), j + ((e >> 1) & 1), k + (e >> 2)));
+                                worst = worst.max(cell_bound(&c));
                             }
-                            let dx = (0..4).map(|e| (c[2 * e + 1] - c[2 * e]).abs()).fold(0.0, f32::max);
-                            let dy = [0, 1, 4, 5].iter().map(|&e| (c[e + 2] - c[e]).abs()).fold(0.0, f32::max);
-                            let dz = (0..4).map(|e| (c[e + 4] - c[e]).abs()).fold(0.0, f32::max);
-                            worst = worst.max((dx * dx + dy * dy + dz * dz).sqrt());
                         }
                     }
                 }
@@ -565,6 +594,19 @@ impl SdfSkip {
         }
         best
     }
+}
+
+/// Gradient bound of the trilinear interpolant in one cell of corners `c` (ordered by
+/// (x, y, z) bits), per unit of cell width; 0 for a cell with no corner above 0 (a path
+/// that stays outside a margin ≥ 0 never crosses one).
+fn cell_bound(c: &[f32; 8]) -> f32 {
+    if !c.iter().any(|&v| v > 0.0) {
+        return 0.0;
+    }
+    let dx = (0..4).map(|e| (c[2 * e + 1] - c[2 * e]).abs()).fold(0.0, f32::max);
+    let dy = [0, 1, 4, 5].iter().map(|&e| (c[e + 2] - c[e]).abs()).fold(0.0, f32::max);
+    let dz = (0..4).map(|e| (c[e + 4] - c[e]).abs()).fold(0.0, f32::max);
+    (dx * dx + dy * dy + dz * dz).sqrt()
 }
 
 /// Per block: the largest of `own` over the block and its 26 neighbours, with the
