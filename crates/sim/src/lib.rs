@@ -25,6 +25,9 @@
 //!   toward the groomed shape carried by the head, fading to zero, like a clamped rod.
 //! - **Stretch** (inextensible): Gauss–Seidel distance constraints each iteration, then a
 //!   final follow-the-leader pass that makes every segment exactly its rest length.
+//! - **Velocities** come from the position change, less `ftl_damping` × the final
+//!   follow-the-leader correction of the next point (Müller et al. 2012); without it the
+//!   correction injects energy and long curls are thrown about under a head shake.
 //! - **Collision**: points are pushed out along the SDF gradient (queried in the head
 //!   frame through the inverse pose) to stay `collision_margin` outside the head.
 //! - **Damping** (exponential velocity decay) and **air drag** against the wind,
