@@ -1,6 +1,7 @@
 //! Architecture experiments for docs/CODEC.md: decoder speed and short training runs.
 //!
 //! `cargo run -p strandhead-codec --profile test --example codec_lab -- speed HIDDEN LAYERS SKIP`
+//! `cargo run -p strandhead-codec --release --example codec_lab -- committed` (the committed codec)
 //! `cargo run -p strandhead-codec --profile test --example codec_lab -- train HIDDEN LAYERS SKIP STEPS`
 use candle_core::{Device, Tensor, Var};
 use std::time::Instant;
@@ -14,6 +15,11 @@ fn main() {
     }
     if a[1] == "fit" {
         fit(&a);
+        return;
+    }
+    if a[1] == "committed" {
+        let codec = strandhead_codec::weights::load_default().unwrap();
+        println!("{}", fast_speed(&codec, 3000, 50));
         return;
     }
     let hidden: usize = a[2].parse().unwrap();
@@ -86,6 +92,25 @@ fn main() {
         }
         _ => panic!("speed|train"),
     }
+}
+
+/// Median and min of `runs` hand-written decoder forward + backward passes over `n` random
+/// latents (gradient of the mean squared point coordinate), as a JSON line.
+fn fast_speed(codec: &StrandCodec, n: usize, runs: usize) -> String {
+    let z = Tensor::randn(0f32, 1.0, (n, codec.latent_dim()), &Device::Cpu).unwrap();
+    let zh = z.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    let fast = strandhead_codec::fast::FastDecoder::<f32>::from_codec(codec).unwrap();
+    let (mut pts, mut gz, mut tape) = (Vec::new(), Vec::new(), strandhead_codec::fast::DecoderTape::new());
+    let mut times = Vec::new();
+    for _ in 0..runs {
+        let t = Instant::now();
+        fast.forward(&zh, &mut pts, &mut tape).unwrap();
+        let g: Vec<f32> = pts.iter().map(|p| 2.0 * p / pts.len() as f32).collect();
+        fast.backward(&mut tape, &g, &mut gz).unwrap();
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    format!("{{\"strands\":{n},\"fast_median_ms\":{:.2},\"fast_min_ms\":{:.2}}}", times[runs / 2], times[0])
 }
 
 #[allow(dead_code)]
