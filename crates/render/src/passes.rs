@@ -155,6 +155,12 @@ fn kk(t: Vec3, h: Vec3, p: f32) -> f32 {
     (1.0 - c * c).max(0.0).sqrt().powf(p)
 }
 
+/// Exposure of the shaded preview. The three lights sum to ≈ 2.6 on a surface facing the
+/// key; at 0.5 a white albedo still reads near white (sRGB ≈ 0.9) while a mid-tone albedo
+/// shows close to its own value, as in a photograph exposed for an 18 % grey card (at 1.0
+/// every mid-tone came out ≈ 1.6× too bright: chestnut read as copper, skin as chalk).
+const PREVIEW_EXPOSURE: f32 = 0.5;
+
 /// The shaded preview, rendered at `supersample`× and box-filtered down.
 pub fn shaded(scene: &Scene, camera: &Camera, size: usize, supersample: usize) -> Result<Image, RenderError> {
     let ss = supersample.max(1);
@@ -246,7 +252,7 @@ pub fn shaded(scene: &Scene, camera: &Camera, size: usize, supersample: usize) -
                     c += ambient * albedo * occ;
                 }
             }
-            let c = c * (0.55 + 0.45 * occ);
+            let c = c * (0.55 + 0.45 * occ) * PREVIEW_EXPOSURE;
             let tone = |x: f32| linear_to_srgb(1.0 - (-1.25 * x).exp());
             [tone(c.x), tone(c.y), tone(c.z)]
         })
