@@ -32,7 +32,8 @@ pub struct Config {
 pub struct TextureConfig {
     /// Prior mode: fit the field to the melanin colours of every dense strand and export the
     /// field's colours, as the diffusion mode does (off: export the melanin colours
-    /// directly). Off by default: it costs ~13 s of a ~50 s default run at load 6 on 2 cores.
+    /// directly). On by default: it costs ~4.3 s of a ~24 s default run on 2 quiet cores
+    /// (~13 s at load 6).
     pub prior_fit: bool,
     /// Full-batch Adam steps of the prior-mode fit (on every dense strand).
     pub prior_fit_steps: usize,
@@ -76,7 +77,7 @@ pub struct TextureConfig {
 impl Default for TextureConfig {
     fn default() -> Self {
         TextureConfig {
-            prior_fit: false,
+            prior_fit: true,
             prior_fit_steps: 60,
             prior_fit_samples: 2,
             samples_per_strand: 8,

@@ -7,11 +7,11 @@
 //!   (`texture.coarse_steps`, paper 2000) and then MSDS (`texture.fine_steps`, paper 5000;
 //!   L1 + VGG perceptual with `--vgg DIR`, L1 only otherwise), and every dense strand's
 //!   root/tip colour is read from the field.
-//! - Prior mode with `--texture-field` (or `texture.prior_fit = true`): the same field is
-//!   fitted to the melanin colours of every dense strand (at its root and tip,
-//!   `texture.prior_fit_samples`), and the exported colours are the field's, so both modes
-//!   export the same way. Off by default: on the default run it costs 13 s on the shared
-//!   2-core machine (docs/DIFFUSION.md), and the melanin colours are then exported directly.
+//! - Prior mode (by default; `texture.prior_fit`): the same field is fitted to the melanin
+//!   colours of every dense strand (at its root and tip, `texture.prior_fit_samples`), and
+//!   the exported colours are the field's, so both modes export the same way. It costs
+//!   ≈ 4.3 s of the ≈ 24 s default run on 2 quiet cores; `--no-texture-field` (or
+//!   `texture.prior_fit = false`) exports the melanin colours directly instead.
 
 use anyhow::{bail, Context, Result};
 use glam::Vec2;
@@ -43,8 +43,13 @@ pub struct TextureArgs {
     pub vgg: Option<PathBuf>,
     /// Prior mode: fit the strand-aware texture field to the melanin colours of every dense
     /// strand and export the field's colours, as the diffusion mode does (texture.prior_fit).
-    #[arg(long)]
+    /// On by default (texture.prior_fit = true); this flag forces it on over a config file.
+    #[arg(long, conflicts_with = "no_texture_field")]
     pub texture_field: bool,
+    /// Prior mode: skip the texture-field fit and export the melanin colours directly
+    /// (texture.prior_fit = false); saves ≈ 4 s.
+    #[arg(long)]
+    pub no_texture_field: bool,
 }
 
 /// Applies the flags to the config's `[texture]` section (flags win), then checks it.
@@ -60,6 +65,9 @@ pub fn apply_flags(t: &mut TextureConfig, a: &TextureArgs) -> Result<()> {
     }
     if a.texture_field {
         t.prior_fit = true;
+    }
+    if a.no_texture_field {
+        t.prior_fit = false;
     }
     t.validate().map_err(|e| {
         let flag = [("coarse_steps", "--texture-coarse"), ("fine_steps", "--texture-fine"), ("lr", "--texture-lr")]
@@ -284,7 +292,7 @@ mod tests {
         assert_eq!(msds_options(&t), MsdsOptions::default());
         assert_eq!((t.coarse_steps, t.fine_steps, t.sides), (stage.coarse_steps, stage.fine_steps, stage.sides));
         assert_eq!((t.lr, t.radius_scale as f32, t.resolution), (stage.learning_rate, stage.radius_scale, 0));
-        assert!(stage.render_size.is_none() && !t.prior_fit);
+        assert!(stage.render_size.is_none() && t.prior_fit);
     }
 
     fn options(config: Option<PathBuf>, texture: TextureArgs) -> super::super::generate::GenerateOptions {
@@ -314,11 +322,17 @@ mod tests {
         let flags = TextureArgs { texture_coarse: Some(3), texture_lr: Some(0.2), ..Default::default() };
         let c = effective_config(&options(Some(good), flags)).unwrap().texture;
         assert_eq!((c.coarse_steps, c.fine_steps, c.lr), (3, 70, 0.2));
-        // No file: the defaults; --texture-field switches the prior fit on.
+        // No file: the defaults (prior fit on); --no-texture-field switches it off, and
+        // --texture-field back on over a file that switched it off.
         let c = effective_config(&options(None, TextureArgs::default())).unwrap().texture;
         assert_eq!(c, TextureConfig::default());
+        assert!(c.prior_fit);
+        let off = TextureArgs { no_texture_field: true, ..Default::default() };
+        assert!(!effective_config(&options(None, off)).unwrap().texture.prior_fit);
+        let no_fit = write("nofit.toml", "[texture]\nprior_fit = false\n");
         let on = TextureArgs { texture_field: true, ..Default::default() };
-        assert!(effective_config(&options(None, on)).unwrap().texture.prior_fit);
+        assert!(effective_config(&options(Some(no_fit.clone()), on)).unwrap().texture.prior_fit);
+        assert!(!effective_config(&options(Some(no_fit), TextureArgs::default())).unwrap().texture.prior_fit);
         for (name, text, key) in [
             ("unknown.toml", "[texture]\ncoarse_step = 5\n", "coarse_step"),
             ("refresh.toml", "[texture]\nmsds_refresh_every = 0\n", "texture.msds_refresh_every"),
