@@ -51,16 +51,7 @@ fn main() {
                 std::env::var("FAST_BLOCK").ok().and_then(|v| v.parse().ok()).unwrap_or(strandhead_codec::fast::BLOCK);
             let fast = strandhead_codec::fast::FastDecoder::<f32>::from_codec(&codec).unwrap().with_block(block);
             let zh = z.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap();
-            let (mut pts, mut gz, mut tape) = (Vec::new(), Vec::new(), strandhead_codec::fast::DecoderTape::new());
-            let mut ftimes = Vec::new();
-            for _ in 0..30 {
-                let t = Instant::now();
-                fast.forward(&zh, &mut pts, &mut tape).unwrap();
-                let g: Vec<f32> = pts.iter().map(|p| 2.0 * p / pts.len() as f32).collect();
-                fast.backward(&mut tape, &g, &mut gz).unwrap();
-                ftimes.push(t.elapsed().as_secs_f64() * 1e3);
-            }
-            ftimes.sort_by(f64::total_cmp);
+            let ftimes = fast_times(&fast, &zh, 30);
             println!("{{\"hidden\":{hidden},\"layers\":{layers},\"skip\":{skip},\"params\":{},\"fwd_bwd_ms_median\":{:.2},\"min\":{:.2},\"fast_median\":{:.2},\"fast_min\":{:.2}}}", cfg.num_parameters(), times[15], times[0], ftimes[15], ftimes[0]);
         }
         "train" => {
@@ -100,17 +91,23 @@ fn fast_speed(codec: &StrandCodec, n: usize, runs: usize) -> String {
     let z = Tensor::randn(0f32, 1.0, (n, codec.latent_dim()), &Device::Cpu).unwrap();
     let zh = z.flatten_all().unwrap().to_vec1::<f32>().unwrap();
     let fast = strandhead_codec::fast::FastDecoder::<f32>::from_codec(codec).unwrap();
+    let times = fast_times(&fast, &zh, runs);
+    format!("{{\"strands\":{n},\"fast_median_ms\":{:.2},\"fast_min_ms\":{:.2}}}", times[runs / 2], times[0])
+}
+
+/// Sorted wall times (ms) of `runs` forward + backward passes of `fast` on latents `z`.
+fn fast_times(fast: &strandhead_codec::fast::FastDecoder<f32>, z: &[f32], runs: usize) -> Vec<f64> {
     let (mut pts, mut gz, mut tape) = (Vec::new(), Vec::new(), strandhead_codec::fast::DecoderTape::new());
-    let mut times = Vec::new();
+    let mut times = Vec::with_capacity(runs);
     for _ in 0..runs {
         let t = Instant::now();
-        fast.forward(&zh, &mut pts, &mut tape).unwrap();
+        fast.forward(z, &mut pts, &mut tape).unwrap();
         let g: Vec<f32> = pts.iter().map(|p| 2.0 * p / pts.len() as f32).collect();
         fast.backward(&mut tape, &g, &mut gz).unwrap();
         times.push(t.elapsed().as_secs_f64() * 1e3);
     }
     times.sort_by(f64::total_cmp);
-    format!("{{\"strands\":{n},\"fast_median_ms\":{:.2},\"fast_min_ms\":{:.2}}}", times[runs / 2], times[0])
+    times
 }
 
 #[allow(dead_code)]
