@@ -33,6 +33,38 @@ pub struct LineSearch {
     pub trials: usize,
 }
 
+/// Up to `rounds` [`line_search_cur`]s, each along the steepest-descent direction at its own
+/// start: C_mean is not monotone along one line (flat-lying styles), so one search can stop
+/// at a local minimum of |C_mean − c_target| well above what a fresh direction reaches. Stops
+/// when a search does not improve or the gap is below 1e-9 (on the target for every
+/// purpose). Returns the searches merged: first `before`, last `after`, summed steps and trials.
+pub fn line_search_cur_rounds(
+    strands: &mut StrandSet,
+    c_target: f64,
+    rounds: usize,
+    keep: &dyn Fn(&StrandSet, &mut [Vec3]),
+    project: &dyn Fn(&mut StrandSet),
+    total: &dyn Fn(&StrandSet) -> f64,
+) -> LineSearch {
+    let mut merged = line_search_cur(strands, c_target, keep, project, total);
+    let mut improved = merged.after < merged.before;
+    for _ in 1..rounds {
+        // |C_mean − c_target| below 1e-9 is on the target for every purpose.
+        if !improved || merged.after < 1e-9 {
+            break;
+        }
+        let round = line_search_cur(strands, c_target, keep, project, total);
+        improved = round.after < round.before;
+        merged = LineSearch {
+            step_m: merged.step_m + round.step_m,
+            before: merged.before,
+            after: round.after,
+            trials: merged.trials + round.trials,
+        };
+    }
+    merged
+}
+
 /// Minimises `|C_mean − c_target|` over steps along `−∇|C_mean − c_target|` (roots fixed)
 /// with the component along `keep`'s gradient removed, so the other loss terms `keep` adds
 /// (e.g. L_ori) do not change to first order; each trial is passed through `project`. The

@@ -482,37 +482,16 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
         let keep_ori = |s: &StrandSet, g: &mut [Vec3]| {
             strandhead_loss::l_ori(s, &losses.pairs, cfg.weights.ori, g);
         };
-        // A few rounds, each along the steepest-descent direction at its own start: C_mean is
-        // not monotone along one line (flat-lying styles), so one search can stop at a
-        // local minimum of |gap| well above what a fresh direction reaches. Every round is
-        // accepted only where the total loss drops (see line_search_cur).
-        let mut merged: Option<crate::curvature::LineSearch> = None;
-        for _ in 0..CURVATURE_ROUNDS {
-            let round = crate::curvature::line_search_cur(
-                &mut final_strands,
-                spec.hair.c_target as f64,
-                &keep_ori,
-                &|s| {
-                    project(s);
-                },
-                &total,
-            );
-            // |C_mean − C_target| below 1e-9 is on the target for every purpose.
-            let (improved, done) = (round.after < round.before, round.after < 1e-9);
-            merged = Some(match merged {
-                None => round,
-                Some(m) => crate::curvature::LineSearch {
-                    step_m: m.step_m + round.step_m,
-                    before: m.before,
-                    after: round.after,
-                    trials: m.trials + round.trials,
-                },
-            });
-            if !improved || done {
-                break;
-            }
-        }
-        curvature_search = merged;
+        curvature_search = Some(crate::curvature::line_search_cur_rounds(
+            &mut final_strands,
+            spec.hair.c_target as f64,
+            CURVATURE_ROUNDS,
+            &keep_ori,
+            &|s| {
+                project(s);
+            },
+            &total,
+        ));
         record_stage("curvature", &final_strands);
     }
     let mut g = vec![Vec3::ZERO; final_strands.num_points()];
