@@ -1,5 +1,5 @@
-//! File formats of strandhead: USC-HairSalon `.data`, PLY, OBJ and USD `.usda`, read and
-//! written, for strands (optionally with per-strand colour, width and root UV, see
+//! File formats of strandhead: USC-HairSalon `.data`, PLY, OBJ, USD `.usda` and Alembic
+//! `.abc` (Unreal's groom schema), read and written, for strands (optionally with per-strand colour, width and root UV, see
 //! [`Groom`]) and for triangle meshes (optionally with normals, vertex colours, vertex
 //! attributes and face groups, see [`MeshExtras`]).
 //!
@@ -24,6 +24,7 @@
 //! | `.ply` | kept (custom `strand` element) | yes | yes (normals, colours, attributes) |
 //! | `.obj` | dropped | no | yes (normals, colours, groups) |
 //! | `.usda` | dropped | yes | written beside hair ([`usda::encode_scene`]) |
+//! | `.abc` | dropped | yes, plus hair groups and guides ([`alembic`]) | no |
 //!
 //! ```no_run
 //! use strandhead_io::{read_strands, write_strands};
@@ -32,21 +33,28 @@
 //! # Ok::<(), strandhead_io::IoError>(())
 //! ```
 
+mod abc_core;
+pub mod alembic;
 mod atomic;
 pub mod color;
 pub mod data;
 mod error;
 pub mod fmt;
+pub mod gltf;
 mod groom;
 mod mesh_data;
 pub mod obj;
+mod ogawa;
 pub mod ply;
+pub mod usd_looks;
 pub mod usda;
 pub mod usda_anim;
 
+pub use alembic::{AbcOptions, GroomGroup};
 pub use atomic::{read_file, write_atomic};
 pub use color::{convert_rgb, linear_to_srgb, srgb_to_linear, ColorSpace};
 pub use error::{IoError, Location};
+pub use gltf::GltfMesh;
 pub use groom::{Groom, StrandColors};
 pub use mesh_data::{FaceGroups, MeshData, MeshExtras, VertexAttribute, VertexColors};
 pub use usda::{UsdMesh, UsdOptions};
@@ -66,10 +74,12 @@ pub enum HairFormat {
     Obj,
     /// USD ASCII `.usda`.
     Usda,
+    /// Alembic `.abc` (Ogawa), Unreal's groom schema.
+    Abc,
 }
 
 /// Extensions accepted for strands, for error messages.
-pub const STRAND_EXTENSIONS: &str = ".data, .ply, .obj, .usda";
+pub const STRAND_EXTENSIONS: &str = ".data, .ply, .obj, .usda, .abc";
 /// Extensions accepted for meshes, for error messages.
 pub const MESH_EXTENSIONS: &str = ".obj, .ply";
 
@@ -82,6 +92,7 @@ impl HairFormat {
             "ply" => HairFormat::Ply,
             "obj" => HairFormat::Obj,
             "usda" => HairFormat::Usda,
+            "abc" => HairFormat::Abc,
             _ => return None,
         })
     }
@@ -120,11 +131,13 @@ pub fn parse_groom(bytes: &[u8], format: HairFormat, name: &str) -> Result<Groom
         HairFormat::Ply => ply::parse_groom(bytes, name),
         HairFormat::Obj => obj::parse_strands(bytes, name).map(Groom::new),
         HairFormat::Usda => usda::parse_groom(bytes, name),
+        HairFormat::Abc => alembic::parse_groom(bytes, name),
     }
 }
 
 /// Encodes a groom in a given format; `name` labels errors. `.data` and `.obj` drop the
-/// per-strand attributes; `.obj` and `.usda` drop strands with fewer than two points.
+/// per-strand attributes; `.obj`, `.usda` and `.abc` drop strands with fewer than two
+/// points. `.abc` writes one hair group named "hair" with `opts.default_width`.
 pub fn encode_groom(groom: &Groom, format: HairFormat, opts: &UsdOptions, name: &str) -> Result<Vec<u8>, IoError> {
     groom.validate(name)?;
     match format {
@@ -132,6 +145,10 @@ pub fn encode_groom(groom: &Groom, format: HairFormat, opts: &UsdOptions, name: 
         HairFormat::Ply => ply::encode_groom(groom, name),
         HairFormat::Obj => obj::encode_strands(&groom.strands, name),
         HairFormat::Usda => usda::encode_groom(groom, opts, name),
+        HairFormat::Abc => {
+            let abc = AbcOptions { default_width: opts.default_width, ..Default::default() };
+            alembic::encode_groom(groom, &abc, name)
+        }
     }
 }
 
@@ -144,7 +161,7 @@ pub fn read_groom(path: impl AsRef<Path>) -> Result<Groom, IoError> {
     parse_groom(&bytes, format, &label(path))
 }
 
-/// Reads strands from `path` (`.data`, `.ply`, `.obj`, `.usda`, by extension).
+/// Reads strands from `path` (`.data`, `.ply`, `.obj`, `.usda`, `.abc`, by extension).
 pub fn read_strands(path: impl AsRef<Path>) -> Result<StrandSet, IoError> {
     read_groom(path).map(|g| g.strands)
 }
@@ -163,7 +180,8 @@ pub fn write_groom(path: impl AsRef<Path>, groom: &Groom) -> Result<(), IoError>
     write_groom_with(path, groom, &UsdOptions::default())
 }
 
-/// Writes strands to `path` atomically (`.data`, `.ply`, `.obj`, `.usda`, by extension).
+/// Writes strands to `path` atomically (`.data`, `.ply`, `.obj`, `.usda`, `.abc`, by
+/// extension).
 pub fn write_strands(path: impl AsRef<Path>, strands: &StrandSet) -> Result<(), IoError> {
     let path = path.as_ref();
     let format = HairFormat::for_strands(path, "writing strands")?;
@@ -173,6 +191,7 @@ pub fn write_strands(path: impl AsRef<Path>, strands: &StrandSet) -> Result<(), 
         HairFormat::Ply => ply::encode_strands(strands, &name)?,
         HairFormat::Obj => obj::encode_strands(strands, &name)?,
         HairFormat::Usda => usda::encode_groom(&Groom::new(strands.clone()), &UsdOptions::default(), &name)?,
+        HairFormat::Abc => alembic::encode_groom(&Groom::new(strands.clone()), &AbcOptions::default(), &name)?,
     };
     write_atomic(path, &bytes)
 }
@@ -219,4 +238,25 @@ pub fn write_usda_scene(
     }
     let bytes = usda::encode_scene(head, groom, opts, &label(path))?;
     write_atomic(path, &bytes)
+}
+
+/// Writes hair groups (with their guides) to an Alembic `.abc` groom at `path` atomically.
+pub fn write_abc_groups(path: impl AsRef<Path>, groups: &[GroomGroup], opts: &AbcOptions) -> Result<(), IoError> {
+    let path = path.as_ref();
+    if HairFormat::from_path(path) != Some(HairFormat::Abc) {
+        return Err(IoError::UnknownExtension {
+            path: path.to_path_buf(),
+            operation: "writing an Alembic groom",
+            supported: ".abc",
+        });
+    }
+    let bytes = alembic::encode_groups(groups, opts, &label(path))?;
+    write_atomic(path, &bytes)
+}
+
+/// Reads the hair groups of an Alembic `.abc` groom at `path`.
+pub fn read_abc_groups(path: impl AsRef<Path>, opts: &AbcOptions) -> Result<Vec<GroomGroup>, IoError> {
+    let path = path.as_ref();
+    let bytes = read_file(path)?;
+    alembic::parse_groups(&bytes, opts, &label(path))
 }

@@ -11,6 +11,8 @@
 //!                                         curveVertexCounts, points, widths, extent,
 //!                                         primvars:st (texCoord2f, uniform) = root UV,
 //!                                         primvars:displayColor (color3f, uniform, linear)
+//!     def Scope "Looks"                   (with UsdOptions::materials, the default)
+//!         def Material "Skin", "Hair"     UsdPreviewSurface, bound by material:binding
 //! ```
 //!
 //! Colours are written as **linear** RGB, as USD expects: callers state the space of their
@@ -44,12 +46,15 @@ pub struct UsdOptions {
     pub default_width: f32,
     /// Name of the root `Xform` (the stage's `defaultPrim`).
     pub root_name: String,
+    /// Write `UsdPreviewSurface` materials (skin, hair) bound to the head and the curves
+    /// (see [`crate::usd_looks`]).
+    pub materials: bool,
 }
 
 impl Default for UsdOptions {
     fn default() -> Self {
         // 70 µm: a typical human hair diameter.
-        Self { default_width: 7e-5, root_name: "Avatar".into() }
+        Self { default_width: 7e-5, root_name: "Avatar".into(), materials: true }
     }
 }
 
@@ -130,9 +135,13 @@ fn push_extent(out: &mut String, pts: &[Vec3]) {
     out.push('\n');
 }
 
-fn push_mesh(out: &mut String, m: &UsdMesh<'_>) {
+fn push_mesh(out: &mut String, m: &UsdMesh<'_>, opts: &UsdOptions) {
     let mesh = m.mesh;
-    out.push_str(&format!("    def Mesh \"{}\"\n    {{\n", m.name));
+    if opts.materials {
+        crate::usd_looks::push_bound_def(out, "Mesh", m.name, &opts.root_name, "Skin");
+    } else {
+        out.push_str(&format!("    def Mesh \"{}\"\n    {{\n", m.name));
+    }
     push_extent(out, &mesh.positions);
     out.push_str("        int[] faceVertexCounts = ");
     push_scalar_array(out, &vec![3u64; mesh.faces.len()], push_int);
@@ -158,7 +167,11 @@ fn push_mesh(out: &mut String, m: &UsdMesh<'_>) {
 
 fn push_curves(out: &mut String, g: &Groom, opts: &UsdOptions) {
     let s = &g.strands;
-    out.push_str("    def BasisCurves \"Hair\"\n    {\n");
+    if opts.materials {
+        crate::usd_looks::push_bound_def(out, "BasisCurves", "Hair", &opts.root_name, "Hair");
+    } else {
+        out.push_str("    def BasisCurves \"Hair\"\n    {\n");
+    }
     out.push_str("        uniform token type = \"linear\"\n        uniform token wrap = \"nonperiodic\"\n");
     push_extent(out, s.points());
     out.push_str("        int[] curveVertexCounts = ");
@@ -228,8 +241,9 @@ pub fn encode_scene(
         }
         let extras = MeshExtras { normals: h.normals, colors: h.colors, ..Default::default() };
         validate(h.mesh, &extras, name)?;
-        push_mesh(&mut out, h);
+        push_mesh(&mut out, h, opts);
     }
+    let mut hair_mean = None;
     if let Some(g) = groom {
         g.validate(name)?;
         let kept = g.filter(|i| g.strands.strand_len(i) >= 2);
@@ -237,6 +251,17 @@ pub fn encode_scene(
             out.push('\n');
         }
         push_curves(&mut out, &kept, opts);
+        hair_mean = kept.colors.as_ref().and_then(|c| crate::usd_looks::mean(&c.to_space(ColorSpace::Linear)));
+    }
+    if opts.materials {
+        use crate::usd_looks::{mean, push_looks};
+        let lin = |c: &crate::VertexColors| -> Vec<[f32; 3]> {
+            c.rgb.iter().map(|&v| convert_rgb(v, c.space, ColorSpace::Linear)).collect()
+        };
+        // Without colours: a mid skin tone and dark brown hair (linear).
+        let skin = head.map(|h| h.colors.as_ref().and_then(|c| mean(&lin(c))).unwrap_or([0.6, 0.38, 0.28]));
+        let hair = groom.map(|_| hair_mean.unwrap_or([0.033, 0.013, 0.006]));
+        push_looks(&mut out, &opts.root_name, skin, hair);
     }
     out.push_str("}\n");
     Ok(out.into_bytes())

@@ -330,8 +330,8 @@ fn usda_bad_input() {
 fn dispatch_by_extension_and_path_errors() {
     let dir = tempfile::tempdir().unwrap();
     let s = sample_strands();
-    let e = write_strands(dir.path().join("h.abc"), &s).unwrap_err().to_string();
-    assert!(e.contains("h.abc") && e.contains(STRAND_EXTENSIONS), "{e}");
+    let e = write_strands(dir.path().join("h.fbx"), &s).unwrap_err().to_string();
+    assert!(e.contains("h.fbx") && e.contains(STRAND_EXTENSIONS), "{e}");
     let e = write_mesh(dir.path().join("m.data"), &tetra(), &MeshExtras::default()).unwrap_err().to_string();
     assert!(e.contains("m.data") && e.contains(MESH_EXTENSIONS), "{e}");
     let missing = dir.path().join("nope.data");

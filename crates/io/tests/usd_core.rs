@@ -54,6 +54,13 @@ ok, why = UsdGeom.Mesh.ValidateTopology(fvi, fvc, len(mp))
 assert ok, why
 assert len(mesh.GetNormalsAttr().Get()) == len(mp) and mesh.GetNormalsInterpolation() == UsdGeom.Tokens.vertex
 assert len(mesh.GetDisplayColorPrimvar().Get()) == len(mp)
+from pxr import UsdShade
+for prim, want in ((mesh, "/Avatar/Looks/Skin"), (curves, "/Avatar/Looks/Hair")):
+    mat, _ = UsdShade.MaterialBindingAPI(prim.GetPrim()).ComputeBoundMaterial()
+    assert mat and mat.GetPath() == Sdf.Path(want), (prim.GetPath(), mat)
+    shader = mat.ComputeSurfaceSource()[0]
+    assert shader.GetIdAttr().Get() == "UsdPreviewSurface", shader
+    assert shader.GetInput("diffuseColor").Get() is not None
 print("usd-core validated", path)
 "#;
 
