@@ -3,7 +3,7 @@
 //! No geometry, parsing or rendering logic lives here.
 
 mod cmd;
-mod outdir;
+mod progress;
 
 use clap::{Parser, Subcommand};
 

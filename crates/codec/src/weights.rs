@@ -11,7 +11,7 @@ use candle_core::{DType, Device, Tensor};
 use safetensors::tensor::{Dtype, TensorView};
 use safetensors::SafeTensors;
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Metadata key holding the codec configuration as JSON.
 pub const CONFIG_KEY: &str = "strandhead_codec_config";
@@ -100,25 +100,8 @@ pub fn load(path: &Path) -> Result<StrandCodec, CodecError> {
     from_bytes(&bytes, path)
 }
 
-/// Writes bytes to `path` through a temp file in the same folder and a rename.
+/// Writes bytes to `path` atomically ([`strandhead_geom::fs::write_atomic`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CodecError> {
-    use std::io::Write;
-    let werr = |source| CodecError::Write { path: path.to_path_buf(), source };
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from("."));
-    let file = path.file_name().ok_or_else(|| werr(std::io::Error::other("path has no file name")))?;
-    let tmp = dir.join(format!(".{}.tmp{}", file.to_string_lossy(), std::process::id()));
-    let mut f = std::fs::File::create(&tmp).map_err(werr)?;
-    f.write_all(bytes).and_then(|_| f.sync_all()).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        werr(e)
-    })?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        werr(e)
-    })
+    strandhead_geom::fs::write_atomic(path, bytes)
+        .map_err(|source| CodecError::Write { path: path.to_path_buf(), source })
 }

@@ -5,7 +5,8 @@
 //! strips).
 //!
 //! This crate knows nothing about heads, prompts, file formats, rendering or neural
-//! networks; everything above it speaks in these types.
+//! networks; everything above it speaks in these types. (It also holds the workspace's one
+//! atomic file write, [`fs::write_atomic`], so that every crate can share it.)
 //!
 //! Conventions (shared by the whole workspace): metres, y up, +z is the face's forward
 //! direction, x to the avatar's left; a strand is an ordered polyline, root first.
@@ -19,6 +20,7 @@
 //! assert!((hair.strand_length(0) - 0.2).abs() < 1e-6);
 //! ```
 
+pub mod fs;
 pub mod mesh;
 pub mod prism;
 pub mod prism_bench;

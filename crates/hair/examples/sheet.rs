@@ -1,8 +1,9 @@
 //! Grows every style on the default head and writes a contact sheet:
 //! `cargo run -p strandhead-hair --example sheet -- OUT.png [GUIDES] [STYLE...]`
 //! (env: VIEW_W view width, DENSE dense strands, COLS columns, COLOR a colour word).
-use strandhead_hair::preview::{contact_sheet, render_views, Scene};
 use strandhead_hair::{grow_guides, metrics, GrowOptions, HairSpec};
+use strandhead_render::preview::{hair_scene, shaded_views};
+use strandhead_render::sheet::contact_sheet;
 use strandhead_spec::hair_words::Style;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -11,7 +12,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let guides: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(3000);
     // View size: small enough that the committed sheet stays well under 1.5 MB.
     let view_w: u32 = std::env::var("VIEW_W").ok().and_then(|s| s.parse().ok()).unwrap_or(150);
-    let view_h = view_w * 6 / 5;
     let dense: usize = std::env::var("DENSE").ok().and_then(|s| s.parse().ok()).unwrap_or(15000);
     let styles: Vec<Style> = if args.len() > 3 {
         args[3..].iter().filter_map(|s| Style::from_name(s)).collect()
@@ -55,23 +55,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             t.elapsed().as_secs_f32(),
             d.blended_fraction
         );
-        let scene = Scene {
-            head: &head.mesh,
-            skin_srgb: head.skin_srgb,
-            hair: &d.strands,
-            hair_srgb: spec.color.srgb,
-            surface: &head,
-        };
-        cells.push((style.name().to_string(), render_views(&scene, view_w, view_h)));
+        // Front, right side and back, through the project's preview renderer.
+        let c = spec.color.srgb.map(strandhead_render::image::srgb_to_linear);
+        let (sub, _) = strandhead_render::preview::stride_subset(&d.strands, 2500);
+        let (scene, ctr, r) = hair_scene(&head.mesh, head.skin_srgb, &sub, &[c], &[c])?;
+        let views = shaded_views(&scene, ctr, r, &[(0.0, 0.0), (-90.0, 0.0), (180.0, 0.0)], view_w as usize)?;
+        cells.push((style.name().to_string(), strandhead_render::image::Image::grid(&views, 3)?));
     }
     let columns: usize = std::env::var("COLS").ok().and_then(|s| s.parse().ok()).unwrap_or(3);
-    let sheet = contact_sheet(&cells, columns.max(1));
-    let file = std::io::BufWriter::new(std::fs::File::create(&out)?);
-    let enc = image::codecs::png::PngEncoder::new_with_quality(
-        file,
-        image::codecs::png::CompressionType::Best,
-        image::codecs::png::FilterType::Adaptive,
-    );
-    sheet.write_with_encoder(enc)?;
+    contact_sheet(&cells, columns.max(1))?.save_png(std::path::Path::new(&out))?;
     Ok(())
 }

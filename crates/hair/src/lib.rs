@@ -1,7 +1,7 @@
 //! strandhead-hair: hair from a [`HairSpec`]. It owns the procedural hairstyle library
 //! (one parameterised generator per style, grown on the scalp: [`grow`]), blue-noise root
 //! sampling ([`roots`]), guide → dense interpolation ([`dense`]), the hair quality metrics
-//! that `metrics.json` reports ([`metrics`]) and simple preview images ([`preview`]).
+//! that `metrics.json` reports ([`metrics`]). Its pictures are drawn by strandhead-render.
 //!
 //! It reads a head through the [`HeadSurface`] trait (implemented for
 //! [`strandhead_head::Head`]): a scalp mesh with UVs and normals, the head and face-volume
@@ -23,7 +23,6 @@
 pub mod dense;
 pub mod grow;
 pub mod metrics;
-pub mod preview;
 pub mod roots;
 pub mod style;
 pub mod surface;

@@ -1,41 +1,16 @@
-//! Atomic file output: bytes go to a temporary file in the destination's folder, which is
-//! flushed to disk and then renamed over the destination. A crash or error midway leaves
-//! either the old file or none, never a half-written one under the final name.
+//! Atomic file output (the workspace's one implementation is in strandhead-geom: bytes go
+//! to a temporary file in the destination's folder, flushed and renamed over the
+//! destination), with errors that name the path.
 
 use crate::IoError;
-use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::Path;
 
-static COUNTER: AtomicU64 = AtomicU64::new(0);
-
-fn temp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-    // pid + counter keep concurrent writers (threads or processes) off each other's temp files.
-    let unique = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp = format!(".{name}.{}.{unique}.tmp", std::process::id());
-    match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.join(tmp),
-        _ => PathBuf::from(tmp),
-    }
-}
-
-/// Writes `bytes` to `path` atomically (temp file in the same folder, fsync, rename).
+/// Writes `bytes` to `path` atomically (temp file in the same folder, fsync, rename:
+/// [`strandhead_geom::fs::write_atomic`]).
 ///
 /// Errors name the path; on any failure the temporary file is removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
-    let tmp = temp_path(path);
-    let result = (|| -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|cause| {
-        let _ = std::fs::remove_file(&tmp);
-        IoError::Os { path: path.to_path_buf(), cause }
-    })
+    strandhead_geom::fs::write_atomic(path, bytes).map_err(|cause| IoError::Os { path: path.to_path_buf(), cause })
 }
 
 /// Reads a whole file, with an error naming the path.

@@ -49,7 +49,7 @@ pub use color::{convert_rgb, linear_to_srgb, srgb_to_linear, ColorSpace};
 pub use error::{IoError, Location};
 pub use groom::{Groom, StrandColors};
 pub use mesh_data::{FaceGroups, MeshData, MeshExtras, VertexAttribute, VertexColors};
-pub use usda::{UsdMesh, UsdOptions};
+pub use usda::{UsdCurves, UsdMesh, UsdOptions};
 pub use usda_anim::{write_curve_animation, AnimatedMesh, CurveAnimation};
 
 use std::path::Path;

@@ -7,7 +7,8 @@
 //!     def Mesh "Head"                     (optional) points, faceVertexCounts,
 //!                                         faceVertexIndices, normals (vertex),
 //!                                         primvars:displayColor (vertex, linear), extent
-//!     def BasisCurves "Hair"              type "linear", wrap "nonperiodic",
+//!     def BasisCurves "Hair"              (one or more curves prims, see [`encode_stage`])
+//!                                         type "linear", wrap "nonperiodic",
 //!                                         curveVertexCounts, points, widths, extent,
 //!                                         primvars:st (texCoord2f, uniform) = root UV,
 //!                                         primvars:displayColor (color3f, uniform, linear)
@@ -156,9 +157,9 @@ fn push_mesh(out: &mut String, m: &UsdMesh<'_>) {
     out.push_str("        uniform token subdivisionScheme = \"none\"\n    }\n");
 }
 
-fn push_curves(out: &mut String, g: &Groom, opts: &UsdOptions) {
+fn push_curves(out: &mut String, prim: &str, g: &Groom, opts: &UsdOptions) {
     let s = &g.strands;
-    out.push_str("    def BasisCurves \"Hair\"\n    {\n");
+    out.push_str(&format!("    def BasisCurves \"{prim}\"\n    {{\n"));
     out.push_str("        uniform token type = \"linear\"\n        uniform token wrap = \"nonperiodic\"\n");
     push_extent(out, s.points());
     out.push_str("        int[] curveVertexCounts = ");
@@ -211,9 +212,37 @@ pub fn encode_scene(
     opts: &UsdOptions,
     name: &str,
 ) -> Result<Vec<u8>, IoError> {
+    let curves: Vec<UsdCurves<'_>> = groom.map(|g| UsdCurves { name: "Hair", groom: g }).into_iter().collect();
+    encode_stage(head, &curves, opts, name)
+}
+
+/// One `BasisCurves` prim of a stage written by [`encode_stage`].
+#[derive(Clone, Copy, Debug)]
+pub struct UsdCurves<'a> {
+    /// Prim name (`[A-Za-z_][A-Za-z0-9_]*`, distinct from the others and the mesh's).
+    pub name: &'a str,
+    pub groom: &'a Groom,
+}
+
+/// Encodes a stage with an optional head mesh and any number of curves prims (several hair
+/// groups, or guides beside a display subset of the dense hair), in the order given.
+pub fn encode_stage(
+    head: Option<&UsdMesh<'_>>,
+    curves: &[UsdCurves<'_>],
+    opts: &UsdOptions,
+    name: &str,
+) -> Result<Vec<u8>, IoError> {
     check_prim_name(&opts.root_name, name)?;
     if !(opts.default_width.is_finite() && opts.default_width >= 0.0) {
         return Err(IoError::invalid(name, "default width must be finite and non-negative"));
+    }
+    let mut names: Vec<&str> = head.map(|h| h.name).into_iter().collect();
+    for c in curves {
+        check_prim_name(c.name, name)?;
+        if names.contains(&c.name) {
+            return Err(IoError::invalid(name, format!("two prims are named {}", c.name)));
+        }
+        names.push(c.name);
     }
     let mut out = String::new();
     out.push_str(&format!(
@@ -223,20 +252,18 @@ pub fn encode_scene(
     out.push_str(&format!("def Xform \"{}\" (\n    kind = \"component\"\n)\n{{\n", opts.root_name));
     if let Some(h) = head {
         check_prim_name(h.name, name)?;
-        if h.name == "Hair" && groom.is_some() {
-            return Err(IoError::invalid(name, "the head mesh cannot be named Hair (the curves prim is)"));
-        }
         let extras = MeshExtras { normals: h.normals, colors: h.colors, ..Default::default() };
         validate(h.mesh, &extras, name)?;
         push_mesh(&mut out, h);
     }
-    if let Some(g) = groom {
+    for (k, c) in curves.iter().enumerate() {
+        let g = c.groom;
         g.validate(name)?;
         let kept = g.filter(|i| g.strands.strand_len(i) >= 2);
-        if head.is_some() {
+        if head.is_some() || k > 0 {
             out.push('\n');
         }
-        push_curves(&mut out, &kept, opts);
+        push_curves(&mut out, c.name, &kept, opts);
     }
     out.push_str("}\n");
     Ok(out.into_bytes())

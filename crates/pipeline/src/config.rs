@@ -301,8 +301,21 @@ pub struct ColourConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DenseConfig {
-    /// Number of dense strands.
+    /// Dense strands per cm² of the measured scalp area (real scalps carry 150–220; the
+    /// renderers and engines that read the output expect the full density).
+    pub per_cm2: f64,
+    /// A fixed number of dense strands instead (0: from `per_cm2`).
     pub strands: usize,
+}
+
+impl DenseConfig {
+    /// The dense strand count for a scalp of `scalp_area_m2`.
+    pub fn count(&self, scalp_area_m2: f32) -> usize {
+        if self.strands > 0 {
+            return self.strands;
+        }
+        ((self.per_cm2 * scalp_area_m2 as f64 * 1e4).ceil() as usize).clamp(1, MAX_DENSE)
+    }
 }
 
 /// Checkpoints for `--resume`.
@@ -359,7 +372,7 @@ impl Default for ColourConfig {
 }
 impl Default for DenseConfig {
     fn default() -> Self {
-        DenseConfig { strands: 10_000 }
+        DenseConfig { per_cm2: 120.0, strands: 0 }
     }
 }
 impl Default for CheckpointConfig {
@@ -373,6 +386,8 @@ impl Default for CheckpointConfig {
 pub const MAX_GUIDES: usize = 100_000;
 /// Largest dense count.
 pub const MAX_DENSE: usize = 2_000_000;
+/// Largest dense density (strands per cm²; real scalps carry up to about 300).
+pub const MAX_DENSE_PER_CM2: f64 = 1000.0;
 /// Largest latent map side.
 pub const MAX_RESOLUTION: usize = 1024;
 /// Largest iteration count of either stage.
@@ -405,8 +420,12 @@ impl Config {
             return Err(format!("guides.strands = {g}: use 1..={MAX_GUIDES}"));
         }
         let d = self.dense.strands;
-        if d == 0 || d > MAX_DENSE {
-            return Err(format!("dense.strands = {d}: use 1..={MAX_DENSE}"));
+        if d > MAX_DENSE {
+            return Err(format!("dense.strands = {d}: use 1..={MAX_DENSE} (or 0: from dense.per_cm2)"));
+        }
+        let p = self.dense.per_cm2;
+        if !(p.is_finite() && p > 0.0 && p <= MAX_DENSE_PER_CM2) {
+            return Err(format!("dense.per_cm2 = {p}: use a density in (0, {MAX_DENSE_PER_CM2}] strands per cm²"));
         }
         let r = self.fit.resolution;
         if !(2..=MAX_RESOLUTION).contains(&r) {

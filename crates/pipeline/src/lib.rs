@@ -28,6 +28,7 @@ mod error;
 mod guidance;
 pub mod metrics;
 mod progress;
+mod regroom;
 mod run;
 
 pub use checkpoint::Checkpoint;
@@ -38,4 +39,7 @@ pub use error::PipelineError;
 pub use guidance::GuidanceHook;
 pub use metrics::{Acceptance, Metrics};
 pub use progress::{Progress, Silent};
-pub use run::{generate, FitSummary, Generated, Hooks, LossRecord, Report, Request, StageLosses, POINTS};
+pub use regroom::{regroom, Regroom};
+pub use run::{
+    generate, FitSummary, Generated, HairGroupReport, Hooks, LossRecord, Report, Request, StageLosses, POINTS,
+};

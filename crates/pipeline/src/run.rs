@@ -116,6 +116,23 @@ pub struct Report {
     pub curvature_search: Option<crate::curvature::LineSearch>,
     pub timings_s: BTreeMap<String, f64>,
     pub version: String,
+    /// Guide and dense strand counts and the dense density of every hair group, as written
+    /// (filled by the folder writer).
+    #[serde(default)]
+    pub hair_groups: Vec<HairGroupReport>,
+}
+
+/// One hair group in `report.json`: its strands and their density on the area it grows from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HairGroupReport {
+    /// `scalp`, `eyebrows`, `eyelashes` or `facial_hair`.
+    pub group: String,
+    pub guides: usize,
+    pub dense: usize,
+    /// The area the group grows from (the measured scalp area for the scalp), cm².
+    pub area_cm2: f64,
+    /// Dense strands per cm² of that area.
+    pub dense_per_cm2: f64,
 }
 
 /// A finished run.
@@ -247,6 +264,7 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
             curvature_search: None,
             timings_s: st.timings,
             version: env!("CARGO_PKG_VERSION").to_string(),
+            hair_groups: Vec::new(),
         };
         return Ok(Generated {
             spec,
@@ -515,7 +533,7 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
     let guides = Guides { strands: final_strands, ..library.clone() };
 
     st.start("dense", 0);
-    let dense = densify(&head, &guides, cfg.dense.strands, req.seed)?;
+    let dense = densify(&head, &guides, cfg.dense.count(head.scalp.area), req.seed)?;
     st.start("colour", 0);
     let colours = ColourModel::new(&spec.hair.color, &cfg.colour).strands(dense.strands.num_strands(), req.seed);
     st.end();
@@ -538,6 +556,7 @@ pub fn generate(req: Request<'_>, hooks: Hooks<'_>) -> Result<Generated, Pipelin
         curvature_search,
         timings_s: st.timings,
         version: env!("CARGO_PKG_VERSION").to_string(),
+        hair_groups: Vec::new(),
     };
     let nst = Nst { resolution: res, channels: codec.latent_dim(), map };
     Ok(Generated { spec, head, library, guides, dense: Some(dense), colours, nst: Some(nst), report })

@@ -119,17 +119,10 @@ pub fn save_gif(frames: &[Image], delay_cs: u16, path: &Path) -> Result<(), Rend
     write_atomic(path, &bytes)
 }
 
-/// Writes `bytes` to a temporary file beside `path`, then renames it into place.
+/// Writes `bytes` to `path` atomically ([`strandhead_geom::fs::write_atomic`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RenderError> {
-    let io = |e: std::io::Error| RenderError::Invalid(format!("cannot write {}: {e}", path.display()));
-    let name =
-        path.file_name().ok_or_else(|| RenderError::Invalid(format!("{} is not a file path", path.display())))?;
-    let tmp = path.with_file_name(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(e)
-    })
+    strandhead_geom::fs::write_atomic(path, bytes)
+        .map_err(|e| RenderError::Invalid(format!("cannot write {}: {e}", path.display())))
 }
 
 /// sRGB encoding of a linear value.

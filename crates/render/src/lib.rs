@@ -3,7 +3,9 @@
 //! (separate [`raster::rasterize`], [`interpolate::interpolate`] and [`antialias::antialias`]
 //! operations, each with a backward that takes the upstream image gradient as a plain array
 //! and returns per-vertex gradients), the render passes the diffusion models expect (normal,
-//! depth, mask, albedo), a hair-looking shaded preview, and image/GIF output.
+//! depth, mask, albedo), a hair-looking shaded preview ([`preview`]: the scene of a head
+//! with strands and its views, used by every preview of the project), contact sheets, and
+//! image/GIF output.
 //!
 //! It knows triangles, per-vertex attributes and cameras only: nothing about prompts, head
 //! models, strand optimisation or file formats of hair (callers turn strands into prism
@@ -19,9 +21,11 @@ pub mod image;
 pub mod interpolate;
 pub mod normals;
 pub mod passes;
+pub mod preview;
 pub mod raster;
 pub mod scene;
 pub mod shapes;
+pub mod sheet;
 
 pub use antialias::{antialias, antialias_backward, AaEvent, AntialiasGrad, Antialiased, Topology};
 pub use camera::{Camera, HeadCameraSampler, HeadNormalization, HeadView, ViewWord};

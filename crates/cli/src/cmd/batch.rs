@@ -1,13 +1,15 @@
-//! `strandhead batch PROMPTS.txt -o DIR [--shard I/N]`: one `generate` folder per prompt
-//! (`DIR/NNN-slug`, NNN = the prompt's 0-based line index among the non-empty, non-`#`
-//! lines), so a scheduler can give shard I of N to each machine (Slurm array index,
-//! Kubernetes Job completion index). A failed prompt is reported and the batch goes on;
-//! the exit status says whether all succeeded. `DIR/summary-I-of-N.json` lists each result.
+//! `strandhead batch PROMPTS.txt -o DIR [--shard I/N | --shard auto [--shards N]]`: one
+//! `generate` folder per prompt of the shard, an index line per finished prompt, and
+//! `batch --merge` to combine the shards' indexes (layout and bookkeeping:
+//! strandhead_folder::batch; docs/SCALE.md for Slurm and Kubernetes). A failed prompt is
+//! recorded and the batch goes on; the exit status says whether all succeeded. A shard run
+//! again (after a kill or a requeue) skips the prompts it already finished.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use strandhead_folder::batch::{self, Finished, Shard};
 
 /// `strandhead batch`'s arguments: the prompts file, the output folder, the shard, and the
 /// same run options as `generate` (applied to every prompt).
@@ -15,98 +17,89 @@ use std::sync::Arc;
 pub struct Args {
     /// Text file, one prompt per line (empty lines and lines starting with # are skipped).
     pub prompts: PathBuf,
-    /// Output folder holding one folder per prompt.
+    /// Output folder holding one folder per prompt and the indexes.
     #[arg(short = 'o', long = "out")]
     pub out: PathBuf,
-    /// Run only the prompts with index % N == I (0-based I).
+    /// Run only the prompts with index % N == I (0-based I), or `auto`: I and N from a Slurm
+    /// job array (SLURM_ARRAY_TASK_ID / _COUNT / _MIN) or a Kubernetes Indexed Job
+    /// (JOB_COMPLETION_INDEX, with N from --shards or STRANDHEAD_SHARDS).
     #[arg(long, default_value = "0/1")]
     pub shard: String,
+    /// The shard count for `--shard auto` (Kubernetes: the Job's completions).
+    #[arg(long)]
+    pub shards: Option<usize>,
+    /// Combine the shards' indexes into DIR/index.jsonl and report missing or failed prompts
+    /// (runs nothing).
+    #[arg(long)]
+    pub merge: bool,
+    /// Run every prompt of the shard again, also those its index lists as finished.
+    #[arg(long)]
+    pub redo: bool,
     #[command(flatten)]
     pub opts: super::generate::GenerateOptions,
 }
 
-/// Parses "I/N".
-pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
-    let (i, n) = s.split_once('/').with_context(|| format!("--shard {s:?}: expected I/N, e.g. 0/4"))?;
-    let i: usize = i.trim().parse().with_context(|| format!("--shard {s:?}: I is not a number"))?;
-    let n: usize = n.trim().parse().with_context(|| format!("--shard {s:?}: N is not a number"))?;
-    if n == 0 || i >= n {
-        bail!("--shard {s}: need N ≥ 1 and 0 ≤ I < N");
-    }
-    Ok((i, n))
-}
-
-/// A folder name from a prompt: lower-case ASCII words joined by '-', at most 48 bytes.
-pub fn slug(prompt: &str) -> String {
-    let mut s = String::new();
-    for w in prompt.split(|c: char| !c.is_ascii_alphanumeric()).filter(|w| !w.is_empty()) {
-        if s.len() + w.len() + 1 > 48 {
-            break;
-        }
-        if !s.is_empty() {
-            s.push('-');
-        }
-        s.push_str(&w.to_ascii_lowercase());
-    }
-    if s.is_empty() {
-        "prompt".into()
-    } else {
-        s
-    }
-}
-
 pub fn run(a: Args) -> Result<()> {
-    let (shard, shards) = parse_shard(&a.shard)?;
-    let text = std::fs::read_to_string(&a.prompts).with_context(|| format!("reading {}", a.prompts.display()))?;
-    let prompts: Vec<&str> = text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('#')).collect();
-    if prompts.is_empty() {
-        bail!("{}: no prompts (one per line; # starts a comment line)", a.prompts.display());
+    let prompts = batch::read_prompts(&a.prompts)?;
+    if a.merge {
+        let m = batch::merge(&a.out, &prompts)?;
+        for (i, e) in &m.failed {
+            eprintln!("batch --merge: prompt {i} failed: {e}");
+        }
+        if !m.missing.is_empty() {
+            eprintln!("batch --merge: {} prompts not run yet: {:?}", m.missing.len(), m.missing);
+        }
+        eprintln!(
+            "batch --merge: {} of {} prompts done, {} failed, {} missing → {}",
+            m.ok,
+            prompts.len(),
+            m.failed.len(),
+            m.missing.len(),
+            m.path.display()
+        );
+        if !m.failed.is_empty() || !m.missing.is_empty() {
+            bail!("{} prompts failed and {} are missing", m.failed.len(), m.missing.len());
+        }
+        return Ok(());
     }
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let shard = Shard::parse(&a.shard, a.shards, &|k| std::env::var(k).ok())?;
     let cancel = Arc::new(AtomicBool::new(false));
     {
         let c = cancel.clone();
         let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
     }
-    let mut results = Vec::new();
-    let mut failed = 0usize;
-    for (idx, prompt) in prompts.iter().enumerate().filter(|(i, _)| i % shards == shard) {
-        if cancel.load(Ordering::Relaxed) {
-            bail!("interrupted after {} prompts", results.len());
-        }
-        let dir = a.out.join(format!("{idx:03}-{}", slug(prompt)));
-        if a.opts.resume && dir.join("report.json").is_file() {
-            results.push(serde_json::json!({"index": idx, "prompt": prompt, "dir": dir, "status": "skipped (done)"}));
-            continue;
-        }
-        let ga = super::generate::Args { prompt: prompt.to_string(), out: dir.clone(), opts: a.opts.clone() };
+    let quiet = a.opts.quiet;
+    let mut run_one = |p: &batch::Prompt, dir: &std::path::Path| -> Result<Finished> {
+        let ga = super::generate::Args { prompt: p.text.clone(), out: dir.to_path_buf(), opts: a.opts.clone() };
         // The hook is built per prompt: the SDS text conditioning is the prompt's.
-        let run = super::generate::guidance_hook(&a.opts, prompt)
-            .and_then(|hook| super::generate::run_with(&ga, hook, &cancel));
-        match run {
-            Ok(g) => {
-                let r = &g.report;
-                results.push(serde_json::json!({
-                    "index": idx, "prompt": prompt, "dir": dir, "status": "ok",
-                    "metrics": r.metrics, "acceptance": r.acceptance,
-                    "seconds": r.timings_s.values().sum::<f64>(),
-                }));
+        let hook = super::generate::guidance_hook(&a.opts, &p.text)?;
+        let g = super::generate::run_with(&ga, hook, &cancel).inspect_err(|e| {
+            if !quiet {
+                eprintln!("batch: prompt {} ({:?}) failed: {e:#}", p.index, p.text);
             }
-            Err(e) => {
-                failed += 1;
-                eprintln!("batch: prompt {idx} ({prompt:?}) failed: {e:#}");
-                results.push(
-                    serde_json::json!({"index": idx, "prompt": prompt, "dir": dir, "status": format!("error: {e:#}")}),
-                );
-            }
-        }
+        })?;
+        let r = &g.report;
+        Ok(Finished {
+            spec: strandhead_folder::batch::spec_summary(&r.spec),
+            metrics: serde_json::to_value(&r.metrics)?,
+            hair_groups: serde_json::to_value(&r.hair_groups)?,
+            timings_s: r.timings_s.clone(),
+        })
+    };
+    let s = batch::run_shard(&prompts, shard, &a.out, a.redo, &|| cancel.load(Ordering::Relaxed), &mut run_one)?;
+    if !quiet {
+        eprintln!(
+            "batch: shard {}/{}: {} prompts run, {} failed, {} finished before → {}",
+            shard.index,
+            shard.count,
+            s.ran,
+            s.failed,
+            s.done_before,
+            a.out.join("index").join(shard.index_file()).display()
+        );
     }
-    let p = a.out.join(format!("summary-{shard}-of-{shards}.json"));
-    let text = serde_json::to_string_pretty(&results)? + "\n";
-    strandhead_io::write_atomic(&p, text.as_bytes()).with_context(|| format!("writing {}", p.display()))?;
-    eprintln!("batch: shard {shard}/{shards}: {} prompts, {failed} failed → {}", results.len(), p.display());
-    if failed > 0 {
-        bail!("{failed} of {} prompts failed", results.len());
+    if s.failed > 0 {
+        bail!("{} of {} prompts failed", s.failed, s.ran);
     }
     Ok(())
 }

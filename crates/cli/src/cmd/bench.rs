@@ -11,6 +11,8 @@ use std::time::Instant;
 use strandhead_geom::prism::{self, PrismConfig, Radius, StrandMesh};
 use strandhead_geom::prism_bench::{copy_bandwidth_gbs, synthetic_groom, SYNTHETIC_CENTER};
 
+// Parsed once per process: the size of the generate variant (its flags) does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(clap::Subcommand)]
 pub enum BenchCommand {
     /// Differentiable prismatization, forward and backward, on a seeded synthetic groom.
@@ -23,6 +25,23 @@ pub enum BenchCommand {
     Copy(CopyArgs),
     /// Rasteriser: normal pass forward and backward of a head plus K = 4 prism strands.
     Render(super::render::BenchArgs),
+    /// The whole default `generate` (every output at full density) into a scratch folder:
+    /// wall time, the stage breakdown, the write stage, the folder's file sizes and the peak
+    /// resident memory.
+    Generate(GenerateBenchArgs),
+}
+
+#[derive(clap::Args)]
+pub struct GenerateBenchArgs {
+    /// The prompt.
+    #[arg(default_value = "A confident black woman with a curly dark brown afro")]
+    pub prompt: String,
+    /// Where the folder goes (kept; default: a scratch folder removed afterwards).
+    #[arg(short = 'o', long = "out")]
+    pub out: Option<std::path::PathBuf>,
+    /// The run's options, as for generate.
+    #[command(flatten)]
+    pub opts: super::generate::GenerateOptions,
 }
 
 #[derive(clap::Args)]
@@ -55,7 +74,45 @@ pub fn run(c: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Prism(a) => run_prism(a),
         BenchCommand::Copy(a) => run_copy(a),
         BenchCommand::Render(a) => super::render::run_bench(a),
+        BenchCommand::Generate(a) => run_generate(a),
     }
+}
+
+fn run_generate(a: GenerateBenchArgs) -> anyhow::Result<()> {
+    let scratch = std::env::temp_dir().join(format!("strandhead-bench-generate-{}", std::process::id()));
+    let out = a.out.clone().unwrap_or_else(|| scratch.clone());
+    let mut opts = a.opts;
+    opts.quiet = true;
+    let ga = super::generate::Args { prompt: a.prompt.clone(), out: out.clone(), opts };
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let t = Instant::now();
+    let g = super::generate::run_with(&ga, None, &cancel)?;
+    let wall = t.elapsed().as_secs_f64();
+    let manifest = strandhead_folder::read::read_manifest(&out)?;
+    let files: serde_json::Map<String, serde_json::Value> =
+        manifest.iter().flat_map(|m| &m.files).map(|f| (f.name.clone(), json!(f.bytes))).collect();
+    let r = &g.report;
+    print_json(&json!({
+        "prompt": a.prompt,
+        "wall_s": round3(wall),
+        "stages_s": r.timings_s.iter().map(|(k, v)| (k.clone(), json!(round3(*v)))).collect::<serde_json::Map<_, _>>(),
+        "write_s": r.timings_s.get("write").map(|v| round3(*v)),
+        "hair_groups": r.hair_groups,
+        "files_bytes": files,
+        "peak_rss_mb": peak_rss_mb(),
+        "threads": rayon_threads(),
+    }));
+    if a.out.is_none() {
+        let _ = std::fs::remove_dir_all(&scratch);
+    }
+    Ok(())
+}
+
+/// Peak resident memory of this process so far (Linux `VmHWM`), in MB.
+fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: f64 = status.lines().find(|l| l.starts_with("VmHWM:"))?.split_whitespace().nth(1)?.parse().ok()?;
+    Some((kb / 1024.0).round())
 }
 
 /// Median wall time of `runs` calls of `f`, in milliseconds (after one warm-up call).

@@ -12,10 +12,9 @@ use glam::Vec3;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use strandhead_edit::{Edit, EditOptions, EditReport, Groom, Op, Region};
-use strandhead_geom::StrandSet;
+use strandhead_folder::{Contents, ReadFolder, WriteOptions};
 use strandhead_head::Head;
-use strandhead_pipeline::{Acceptance, ColourModel, Config, Generated, LossRecord, Report};
-use strandhead_spec::Spec;
+use strandhead_pipeline::Regroom;
 
 /// The operations, for `strandhead edit --help`.
 pub const OPS_HELP: &str = "Operations (applied in the order given; options go before them):
@@ -45,116 +44,43 @@ pub struct Args {
     /// Folder with the unpacked head assets (default: $STRANDHEAD_ASSETS, the cache, or fetch).
     #[arg(long)]
     pub assets: Option<PathBuf>,
+    /// Print nothing but errors.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
     /// The edit operations, applied in the order given (see the module notes).
     #[arg(trailing_var_arg = true, allow_hyphen_values = true, num_args = 1.., value_name = "OPS")]
     pub ops: Vec<String>,
 }
 
-/// A generated folder read back.
-pub(crate) struct Folder {
-    pub spec: Spec,
-    pub head: Head,
-    pub guides: StrandSet,
-    pub dense_count: usize,
-    pub config: Config,
-    pub seed: u64,
-}
-
-pub(crate) fn read_folder(dir: &Path, assets: &strandhead_head::Assets) -> Result<Folder> {
-    if !dir.is_dir() {
-        bail!("{}: not a folder", dir.display());
-    }
-    let read = |name: &str| -> Result<String> {
-        let p = dir.join(name);
-        std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))
-    };
-    let spec: Spec = serde_json::from_str(&read("spec.json")?)
-        .with_context(|| format!("parsing {}", dir.join("spec.json").display()))?;
-    let head_json: serde_json::Value = serde_json::from_str(&read("head.json")?)
-        .with_context(|| format!("parsing {}", dir.join("head.json").display()))?;
-    let attrs =
-        head_json.get("attributes").ok_or_else(|| anyhow!("{}: no \"attributes\"", dir.join("head.json").display()))?;
-    let head_spec: strandhead_spec::head_words::HeadSpec = serde_json::from_value(attrs.clone())
-        .with_context(|| format!("{}: \"attributes\" is not a head spec", dir.join("head.json").display()))?;
-    let head = Head::build(&head_spec, assets).context("rebuilding the head from head.json")?;
-    let p = dir.join("hair_guides.data");
-    let guides = strandhead_io::read_strands(&p).with_context(|| format!("reading {}", p.display()))?;
-    guides.check_finite().with_context(|| format!("{}", p.display()))?;
-    let p = dir.join("hair.data");
-    let dense_count = if p.exists() {
-        strandhead_io::read_strands(&p).with_context(|| format!("reading {}", p.display()))?.num_strands()
-    } else {
-        0
-    };
-    let config = match std::fs::read_to_string(dir.join("config.toml")) {
-        Ok(t) => Config::from_toml(&t, &dir.join("config.toml").display().to_string())?,
-        Err(_) => Config::default(),
-    };
-    let seed = std::fs::read_to_string(dir.join("report.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v.get("seed").and_then(|s| s.as_u64()))
-        .unwrap_or(0);
-    Ok(Folder { spec, head, guides, dense_count, config, seed })
-}
-
-/// Writes `groom` on `head` as a full output folder through `generate::write_outputs`
-/// (dense hair re-interpolated from the guides, colours from the melanin model, metrics in
-/// report.json), plus `extra` files (name, JSON).
-#[allow(clippy::too_many_arguments)] // one call site each in edit and transfer; a struct would only rename them
-pub(crate) fn write_folder(
+/// Writes an edited or transferred groom as a full output folder (dense hair
+/// re-interpolated from the guides, colours from the melanin model, metrics in report.json),
+/// plus the command's `extra` files (name, JSON text).
+pub(crate) fn write_regroomed(
     out: &Path,
-    mut spec: Spec,
-    head: Head,
-    groom: &Groom,
-    dense_count: usize,
-    config: &Config,
-    seed: u64,
-    metrics_before: strandhead_pipeline::Metrics,
-    projected_points: usize,
-    guidance: &str,
-    extra: &[(&str, String)],
+    r: strandhead_pipeline::Regroom<'_>,
+    extra: Vec<(String, String)>,
+    quiet: bool,
 ) -> Result<()> {
-    spec.hair.color = groom.color.clone();
-    let guides = groom.to_guides(&head, &spec.hair)?;
-    let dense = if dense_count > 0 && guides.strands.num_strands() > 0 {
-        Some(strandhead_hair::densify(&head, &guides, dense_count, seed).context("interpolating dense hair")?)
-    } else {
-        None
-    };
-    let colours = ColourModel::new(&spec.hair.color, &config.colour)
-        .strands(dense.as_ref().map_or(0, |d| d.strands.num_strands()), seed);
-    let m = strandhead_pipeline::metrics::measure_guides(&head, &guides.strands, &spec.hair, None);
-    let acceptance = Acceptance::new(&m, spec.hair.fringe, true);
-    let report = Report {
-        prompt: spec.prompt.clone(),
-        seed,
-        spec: spec.clone(),
-        metrics: m,
-        init_metrics: metrics_before.clone(),
-        library_metrics: metrics_before,
-        loss_curve: Vec::new(),
-        losses_init: LossRecord::default(),
-        losses_final: LossRecord::default(),
-        acceptance,
-        fit: None,
-        bbox: None,
-        guidance: guidance.to_string(),
-        projected_points,
-        stage_losses: Vec::new(),
-        curvature_search: None,
-        timings_s: Default::default(),
-        version: env!("CARGO_PKG_VERSION").to_string(),
-    };
-    let mut g = Generated { spec, head, library: guides.clone(), guides, dense, colours, nst: None, report };
-    let staging = crate::outdir::Staging::new(out)?;
-    let cancel = AtomicBool::new(false);
-    super::generate::write_outputs(staging.path(), &mut g, config, false, &mut strandhead_pipeline::Silent, &cancel)?;
-    for (name, text) in extra {
-        strandhead_io::write_atomic(&staging.path().join(name), text.as_bytes())
-            .with_context(|| format!("writing {name}"))?;
+    let config = r.config;
+    let made_by = r.made_by;
+    let mut g = strandhead_pipeline::regroom(r)?;
+    let mut contents = Contents::generated(&g, config, made_by);
+    contents.extra = extra.into_iter().map(|(n, t)| (n, t.into_bytes())).collect();
+    let opts = WriteOptions { output: config.output.clone(), preview: true, turntable: false };
+    let mut report = g.report.clone();
+    let mut progress = crate::progress::make_progress(quiet);
+    strandhead_folder::write_folder(
+        out,
+        &contents,
+        Some(&mut report),
+        &opts,
+        progress.as_mut(),
+        &AtomicBool::new(false),
+    )?;
+    g.report = report;
+    if quiet {
+        return Ok(());
     }
-    staging.commit()?;
     let m = &g.report.metrics;
     eprintln!(
         "strandhead: {} guides, {} dense → {}; CS_ori {:.3}, C_mean {:.3}, collision {:.4}, face {:.4}",
@@ -233,7 +159,7 @@ pub fn parse_ops(ops: &[String], head: &Head) -> Result<Vec<Edit>> {
 
 pub fn run(a: Args) -> Result<()> {
     let assets = strandhead_head::Assets::locate_or_fetch(a.assets.as_deref()).context("locating the head assets")?;
-    let f = read_folder(&a.input, &assets)?;
+    let f = ReadFolder::read(&a.input, &assets)?;
     let edits = parse_ops(&a.ops, &f.head)?;
     let before = strandhead_pipeline::metrics::measure_guides(&f.head, &f.guides, &f.spec.hair, None);
     let mut groom = Groom::new(&f.head, f.guides, f.spec.hair.color.clone());
@@ -242,32 +168,33 @@ pub fn run(a: Args) -> Result<()> {
     let mut projected = 0;
     for e in &edits {
         let r = strandhead_edit::apply(&f.head, &mut groom, e, &opts)?;
-        eprintln!(
-            "edit: {} ({}; {} strands): C_mean {:.3} → {:.3}, mean length {:.3} → {:.3} m",
-            r.op,
-            r.region.name(),
-            r.selected,
-            r.c_mean_before,
-            r.c_mean_after,
-            r.mean_length_before_m,
-            r.mean_length_after_m
-        );
+        if !a.quiet {
+            eprintln!(
+                "edit: {} ({}; {} strands): C_mean {:.3} → {:.3}, mean length {:.3} → {:.3} m",
+                r.op,
+                r.region.name(),
+                r.selected,
+                r.c_mean_before,
+                r.c_mean_after,
+                r.mean_length_before_m,
+                r.mean_length_after_m
+            );
+        }
         projected += r.projected_points;
         reports.push(r);
     }
     let edits_json =
         serde_json::to_string_pretty(&serde_json::json!({ "input": a.input, "ops": a.ops, "edits": reports }))? + "\n";
-    write_folder(
-        &a.out,
-        f.spec,
-        f.head,
-        &groom,
-        f.dense_count,
-        &f.config,
-        f.seed ^ a.seed,
-        before,
-        projected,
-        "edit",
-        &[("edits.json", edits_json)],
-    )
+    let r = Regroom {
+        spec: f.spec,
+        head: f.head,
+        groom: &groom,
+        dense_count: f.dense_count,
+        config: &f.config,
+        seed: f.seed ^ a.seed,
+        metrics_before: before,
+        projected_points: projected,
+        made_by: "edit",
+    };
+    write_regroomed(&a.out, r, vec![("edits.json".into(), edits_json)], a.quiet)
 }

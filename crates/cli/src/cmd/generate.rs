@@ -1,19 +1,16 @@
 //! `strandhead generate "<prompt>" -o OUT_DIR`: the product's main command. Runs the
-//! pipeline (crates/pipeline) and writes the output folder atomically: spec.json, head.obj,
-//! head.json, scalp.obj, hair_guides.data, hair.data, hair.usda, hair.ply, preview.png,
-//! turntable.gif, config.toml, nst.safetensors, report.json.
+//! pipeline (crates/pipeline) and the texture stage (cmd/texture.rs), and writes the output
+//! folder atomically through strandhead-folder (docs/FORMATS.md lists its files).
 //!
 //! Checkpoints for `--resume` live in a hidden folder beside OUT_DIR (`.NAME.partial`),
 //! removed once the output folder is complete.
 
 use anyhow::{bail, Context, Result};
-use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::time::Instant;
-use strandhead_io::{ColorSpace, Groom, StrandColors, UsdMesh, UsdOptions, VertexColors};
-use strandhead_pipeline::{Checkpoint, Config, Generated, GuidanceHook, Hooks, Progress, Request};
+use strandhead_folder::{Contents, Staging, WriteOptions};
+use strandhead_pipeline::{Checkpoint, Config, Generated, GuidanceHook, Hooks, Request};
 
 /// `strandhead generate`'s arguments: the prompt, the output folder and every run option.
 #[derive(clap::Args, Clone)]
@@ -37,9 +34,13 @@ pub struct GenerateOptions {
     /// Guide strands (overrides the config's guides.strands; default 3000).
     #[arg(long)]
     pub strands: Option<usize>,
-    /// Dense strands (overrides dense.strands; default 10000).
-    #[arg(long)]
+    /// A fixed number of dense strands (overrides dense.strands; by default the count
+    /// follows the density, --density).
+    #[arg(long, conflicts_with = "density")]
     pub dense: Option<usize>,
+    /// Dense strands per cm² of the measured scalp area (overrides dense.per_cm2; default 120).
+    #[arg(long, value_name = "PER_CM2")]
+    pub density: Option<f64>,
     /// Optimisation iterations (overrides optimise.iterations and, with --guidance, optimise.guided_iterations).
     #[arg(long)]
     pub iters: Option<usize>,
@@ -56,6 +57,9 @@ pub struct GenerateOptions {
     /// Skip turntable.gif (saves a few seconds).
     #[arg(long)]
     pub no_turntable: bool,
+    /// Skip preview.png (batch runs that only want the data).
+    #[arg(long)]
+    pub no_preview: bool,
     /// Folder with the unpacked head assets (default: $STRANDHEAD_ASSETS, the cache, or fetch).
     #[arg(long)]
     pub assets: Option<PathBuf>,
@@ -105,6 +109,13 @@ pub fn effective_config(a: &GenerateOptions) -> Result<Config> {
         }
         cfg.dense.strands = d;
     }
+    if let Some(p) = a.density {
+        if !(p.is_finite() && p > 0.0 && p <= strandhead_pipeline::config::MAX_DENSE_PER_CM2) {
+            bail!("--density {p}: use (0, {}] strands per cm²", strandhead_pipeline::config::MAX_DENSE_PER_CM2);
+        }
+        cfg.dense.per_cm2 = p;
+        cfg.dense.strands = 0;
+    }
     if let Some(i) = a.iters {
         if i > strandhead_pipeline::config::MAX_ITERATIONS {
             bail!("--iters {i}: at most {}", strandhead_pipeline::config::MAX_ITERATIONS);
@@ -125,11 +136,9 @@ pub fn run_with(a: &Args, guidance: Option<Box<dyn GuidanceHook + '_>>, cancel: 
     let o = &a.opts;
     let cfg = effective_config(o)?;
     // Fail on an unusable output folder before minutes of work.
-    let probe =
-        crate::outdir::Staging::new(&a.out).with_context(|| format!("-o {}: cannot write there", a.out.display()))?;
-    drop(probe);
+    Staging::probe(&a.out)?;
     let assets = strandhead_head::Assets::locate_or_fetch(o.assets.as_deref()).context("locating the head assets")?;
-    let ck_dir = checkpoint_dir(&a.out)?;
+    let ck_dir = strandhead_folder::partial_dir(&a.out)?;
     let ck_path = ck_dir.join("checkpoint.safetensors");
     let resume = if o.resume {
         match std::fs::read(&ck_path) {
@@ -150,7 +159,7 @@ pub fn run_with(a: &Args, guidance: Option<Box<dyn GuidanceHook + '_>>, cancel: 
     } else {
         None
     };
-    let mut progress = make_progress(o.quiet);
+    let mut progress = crate::progress::make_progress(o.quiet);
     let ck_dir2 = ck_dir.clone();
     let save = move |ck: &Checkpoint| -> Result<(), String> {
         std::fs::create_dir_all(&ck_dir2).map_err(|e| format!("creating {}: {e}", ck_dir2.display()))?;
@@ -174,13 +183,22 @@ pub fn run_with(a: &Args, guidance: Option<Box<dyn GuidanceHook + '_>>, cancel: 
         }
         e => anyhow::Error::new(e).context("generating"),
     })?;
-    super::texture::run(&mut g, o, &cfg.texture, &a.prompt, progress.as_mut(), cancel)?;
-    let staging = crate::outdir::Staging::new(&a.out)?;
-    write_outputs(staging.path(), &mut g, &cfg, !o.no_turntable, progress.as_mut(), cancel)?;
+    super::texture::run(&mut g, o, &cfg, &a.prompt, progress.as_mut(), cancel)?;
+    let opts = WriteOptions { output: cfg.output.clone(), preview: !o.no_preview, turntable: !o.no_turntable };
+    let mut report = g.report.clone();
+    let written = strandhead_folder::write_folder(
+        &a.out,
+        &Contents::generated(&g, &cfg, "generate"),
+        Some(&mut report),
+        &opts,
+        progress.as_mut(),
+        cancel,
+    );
     if cancel.load(Ordering::Relaxed) {
         bail!("interrupted; nothing was written to {} (continue with --resume)", a.out.display());
     }
-    staging.commit()?;
+    written?;
+    g.report = report;
     let _ = std::fs::remove_dir_all(&ck_dir);
     if !o.quiet {
         let r = &g.report;
@@ -202,214 +220,4 @@ pub fn run_with(a: &Args, guidance: Option<Box<dyn GuidanceHook + '_>>, cancel: 
         );
     }
     Ok(g)
-}
-
-/// `.NAME.partial` beside the output folder.
-fn checkpoint_dir(out: &Path) -> Result<PathBuf> {
-    let name = out.file_name().with_context(|| format!("-o {}: not a folder name", out.display()))?;
-    let parent = match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    Ok(parent.join(format!(".{}.partial", name.to_string_lossy())))
-}
-
-/// Writes every output of a finished run into `dir` (a staging folder), the report last
-/// (with the time the writing took). `edit`, `transfer` and `simulate` can write the same
-/// layout through this.
-pub fn write_outputs(
-    dir: &Path,
-    g: &mut Generated,
-    cfg: &Config,
-    turntable: bool,
-    progress: &mut dyn Progress,
-    cancel: &AtomicBool,
-) -> Result<()> {
-    let mut stage = |name: &str,
-                     f: &mut dyn FnMut() -> Result<()>,
-                     timings: &mut std::collections::BTreeMap<String, f64>|
-     -> Result<()> {
-        if cancel.load(Ordering::Relaxed) {
-            bail!("interrupted");
-        }
-        progress.start(name, 0);
-        let t = Instant::now();
-        f()?;
-        let s = t.elapsed().as_secs_f64();
-        progress.finish(name, s);
-        timings.insert(name.to_string(), s);
-        Ok(())
-    };
-    let mut timings = std::mem::take(&mut g.report.timings_s);
-    let empty = strandhead_geom::StrandSet::new();
-    let dense = g.dense.as_ref().map_or(&empty, |d| &d.strands);
-    let linear: Vec<[f32; 3]> = g.colours.iter().map(|c| c.mean()).collect();
-    stage(
-        "write",
-        &mut || {
-            super::head::write_head_files(dir, &g.spec.prompt, &g.head, &g.spec.decisions, &g.spec.ignored)?;
-            let w = |name: &str, bytes: &[u8]| -> Result<()> {
-                strandhead_io::write_atomic(&dir.join(name), bytes).with_context(|| format!("writing {name}"))
-            };
-            w("spec.json", (serde_json::to_string_pretty(&g.spec)? + "\n").as_bytes())?;
-            w("config.toml", cfg.to_toml().as_bytes())?;
-            strandhead_io::write_strands(dir.join("hair_guides.data"), &g.guides.strands)
-                .context("writing hair_guides.data")?;
-            strandhead_io::write_strands(dir.join("hair.data"), dense).context("writing hair.data")?;
-            if let Some(nst) = &g.nst {
-                nst.save(&dir.join("nst.safetensors")).context("writing nst.safetensors")?;
-            }
-            let mut groom = Groom::new(dense.clone());
-            if !linear.is_empty() {
-                groom.colors = Some(StrandColors { rgb: linear.clone(), space: ColorSpace::Linear });
-            }
-            groom.root_uv = g.dense.as_ref().map(|d| d.roots.iter().map(|r| r.uv.to_array()).collect());
-            let skin = vec![g.head.skin_srgb; g.head.mesh.positions.len()];
-            let head_mesh = UsdMesh {
-                name: "Head",
-                mesh: &g.head.mesh,
-                normals: Some(&g.head.normals),
-                colors: Some(VertexColors { rgb: &skin, space: ColorSpace::Srgb }),
-            };
-            strandhead_io::write_usda_scene(
-                dir.join("hair.usda"),
-                Some(&head_mesh),
-                Some(&groom),
-                &UsdOptions::default(),
-            )
-            .context("writing hair.usda")?;
-            strandhead_io::write_groom(dir.join("hair.ply"), &groom).context("writing hair.ply")?;
-            Ok(())
-        },
-        &mut timings,
-    )?;
-    let o = &cfg.output;
-    stage(
-        "preview",
-        &mut || {
-            let (scene, c, r) = subset_scene(g, dense, o.preview_strands)?;
-            let views = [(0.0, 0.0), (90.0, 0.0), (180.0, 0.0), (-90.0, 0.0)];
-            let imgs = super::render::shaded_views(&scene, c, r, &views, o.preview_size)?;
-            strandhead_render::image::Image::grid(&imgs, 4)?
-                .save_png(&dir.join("preview.png"))
-                .context("writing preview.png")?;
-            Ok(())
-        },
-        &mut timings,
-    )?;
-    if turntable && o.turntable_frames > 0 {
-        stage(
-            "turntable",
-            &mut || {
-                let (scene, c, r) = subset_scene(g, dense, o.turntable_strands)?;
-                let n = o.turntable_frames;
-                let views: Vec<(f32, f32)> = (0..n).map(|k| (360.0 * k as f32 / n as f32, 8.0)).collect();
-                let imgs = super::render::shaded_views(&scene, c, r, &views, o.turntable_size)?;
-                strandhead_render::image::save_gif(
-                    &imgs,
-                    (200 / n.max(1)).clamp(4, 50) as u16,
-                    &dir.join("turntable.gif"),
-                )
-                .context("writing turntable.gif")?;
-                Ok(())
-            },
-            &mut timings,
-        )?;
-    }
-    g.report.timings_s = timings;
-    let text = serde_json::to_string_pretty(&g.report)? + "\n";
-    strandhead_io::write_atomic(&dir.join("report.json"), text.as_bytes()).context("writing report.json")?;
-    Ok(())
-}
-
-/// The head and an evenly spread subset of at most `max` dense strands (every k-th), with
-/// their root→tip colours; the renderer thickens strands as their number drops.
-fn subset_scene(
-    g: &Generated,
-    dense: &strandhead_geom::StrandSet,
-    max: usize,
-) -> Result<(strandhead_render::scene::Scene, glam::Vec3, f32)> {
-    let n = dense.num_strands();
-    let step = n.div_ceil(max.max(1)).max(1);
-    let keep: Vec<usize> = (0..n).step_by(step).collect();
-    let mut sub = strandhead_geom::StrandSet::with_capacity(keep.len(), keep.len() * 100);
-    for &i in &keep {
-        sub.push_strand(dense.strand(i));
-    }
-    let pick = |f: fn(&strandhead_pipeline::StrandColour) -> [f32; 3]| -> Vec<[f32; 3]> {
-        keep.iter().filter_map(|&i| g.colours.get(i)).map(f).collect()
-    };
-    super::render::hair_scene(&g.head.mesh, g.head.skin_srgb, &sub, &pick(|c| c.root), &pick(|c| c.tip))
-}
-
-/// Bars on a terminal, plain lines otherwise, nothing with --quiet.
-pub fn make_progress(quiet: bool) -> Box<dyn Progress> {
-    if quiet {
-        Box::new(strandhead_pipeline::Silent)
-    } else if std::io::stderr().is_terminal() {
-        Box::new(Bars { bar: None })
-    } else {
-        Box::new(Lines { total: 0, last: 0 })
-    }
-}
-
-struct Bars {
-    bar: Option<indicatif::ProgressBar>,
-}
-
-impl Progress for Bars {
-    fn start(&mut self, stage: &str, total: usize) {
-        let bar = if total > 0 {
-            let b = indicatif::ProgressBar::new(total as u64);
-            b.set_style(
-                indicatif::ProgressStyle::with_template("{prefix:>9} [{bar:30}] {pos}/{len} eta {eta} {msg}")
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-                    .progress_chars("=> "),
-            );
-            b
-        } else {
-            let b = indicatif::ProgressBar::new_spinner();
-            b.enable_steady_tick(std::time::Duration::from_millis(120));
-            b
-        };
-        bar.set_prefix(stage.to_string());
-        self.bar = Some(bar);
-    }
-    fn step(&mut self, done: usize, message: &str) {
-        if let Some(b) = &self.bar {
-            b.set_position(done as u64);
-            b.set_message(message.to_string());
-        }
-    }
-    fn finish(&mut self, stage: &str, seconds: f64) {
-        if let Some(b) = self.bar.take() {
-            b.finish_and_clear();
-        }
-        eprintln!("{stage:>9} done in {seconds:.1} s");
-    }
-}
-
-struct Lines {
-    total: usize,
-    last: usize,
-}
-
-impl Progress for Lines {
-    fn start(&mut self, stage: &str, total: usize) {
-        self.total = total;
-        self.last = 0;
-        if total > 0 {
-            eprintln!("generate: {stage}: {total} steps");
-        }
-    }
-    fn step(&mut self, done: usize, message: &str) {
-        // About ten lines per stage.
-        if self.total > 0 && (done * 10 / self.total > self.last * 10 / self.total || done == self.total) {
-            eprintln!("generate:   {done}/{} {message}", self.total);
-        }
-        self.last = done;
-    }
-    fn finish(&mut self, stage: &str, seconds: f64) {
-        eprintln!("generate: {stage} done in {seconds:.1} s");
-    }
 }

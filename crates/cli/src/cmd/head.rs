@@ -1,12 +1,13 @@
 //! `strandhead head "<prompt>" -o OUT_DIR`: the parametric bald head alone, written
-//! atomically as one folder: head.obj (metres, skin vertex colours, groups scalp / face /
+//! atomically as one folder (through strandhead-folder): head.obj (metres, skin vertex colours, groups scalp / face /
 //! ears / skin / neck_cap / eye_left / eye_right), scalp.obj and head.json (attributes,
 //! decisions, target weights, scalp area, bounds, eye positions, landmarks).
 
 use anyhow::{bail, Context, Result};
-use std::path::{Path, PathBuf};
-use strandhead_head::{Assets, FlameOptions, Head, Region};
-use strandhead_io::{ColorSpace, FaceGroups, MeshExtras, VertexColors};
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use strandhead_folder::{Contents, WriteOptions};
+use strandhead_head::{Assets, FlameOptions, Head};
 use strandhead_spec::head_words::HeadSpec;
 
 #[derive(clap::Args)]
@@ -30,6 +31,9 @@ pub struct Args {
     /// Comma-separated FLAME shape coefficients for --head-model (override the file's betas).
     #[arg(long, value_delimiter = ',', requires = "head_model")]
     pub betas: Option<Vec<f32>>,
+    /// Print nothing but errors.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -58,9 +62,26 @@ pub fn run(a: Args) -> Result<()> {
             Head::build(&spec, &assets).context("building the head")?
         }
     };
-    let staging = crate::outdir::Staging::new(&a.out)?;
-    write_head_files(staging.path(), &prompt, &head, &decisions, &ignored)?;
-    staging.commit()?;
+    let contents = Contents {
+        written_by: "head",
+        prompt: &prompt,
+        head: Some(&head),
+        decisions: &decisions,
+        ignored: &ignored,
+        ..Default::default()
+    };
+    let opts = WriteOptions::default();
+    strandhead_folder::write_folder(
+        &a.out,
+        &contents,
+        None,
+        &opts,
+        &mut strandhead_pipeline::Silent,
+        &AtomicBool::new(false),
+    )?;
+    if a.quiet {
+        return Ok(());
+    }
     eprintln!(
         "strandhead: head ({} triangles, scalp {:.4} m², crown to chin {:.3} m) → {}",
         head.mesh.faces.len(),
@@ -69,99 +90,4 @@ pub fn run(a: Args) -> Result<()> {
         a.out.display()
     );
     Ok(())
-}
-
-const GROUPS: [&str; 7] = ["skin", "scalp", "face", "ears", "neck_cap", "eye_left", "eye_right"];
-
-/// Writes head.obj (head + eyes, one group per region), scalp.obj and head.json into `dir`;
-/// `strandhead hair` writes its head through this too, so both folders hold the same head files.
-pub fn write_head_files(
-    dir: &Path,
-    prompt: &str,
-    head: &Head,
-    decisions: &[strandhead_spec::Decision],
-    ignored: &[String],
-) -> Result<()> {
-    // Head + eyes in one OBJ, one group per region.
-    let mut mesh = head.mesh.clone();
-    let mut normals = head.normals.clone();
-    let mut groups: Vec<u32> = (0..head.mesh.faces.len())
-        .map(|f| {
-            let r = head.mesh.faces[f].map(|v| head.regions[v as usize]);
-            if f >= head.neck_cap_start {
-                4
-            } else if r.iter().all(|&x| x == Region::Scalp) {
-                1
-            } else if r.iter().all(|&x| x == Region::Face) {
-                2
-            } else if r.contains(&Region::Ear) {
-                3
-            } else {
-                0
-            }
-        })
-        .collect();
-    let mut colors = vec![head.skin_srgb; head.mesh.positions.len()];
-    for (k, eye) in head.eyes.iter().enumerate() {
-        mesh.append(eye);
-        normals.extend(eye.vertex_normals());
-        colors.extend(std::iter::repeat_n([0.95, 0.95, 0.93], eye.positions.len()));
-        groups.extend(std::iter::repeat_n(5 + k as u32, eye.faces.len()));
-    }
-    let names: Vec<String> = GROUPS.iter().map(|s| s.to_string()).collect();
-    let extras = MeshExtras {
-        normals: Some(&normals),
-        colors: Some(VertexColors { rgb: &colors, space: ColorSpace::Srgb }),
-        attributes: Vec::new(),
-        face_groups: Some(FaceGroups { names: &names, face_group: &groups }),
-    };
-    strandhead_io::write_mesh(dir.join("head.obj"), &mesh, &extras).context("writing head.obj")?;
-    strandhead_io::write_atomic(&dir.join("scalp.obj"), scalp_obj(head).as_bytes()).context("writing scalp.obj")?;
-    let (lo, hi) = head.bounds();
-    let json = serde_json::json!({
-        "prompt": prompt,
-        "attributes": head.spec,
-        "decisions": decisions,
-        "ignored": ignored,
-        "target_weights": head.target_weights.iter().map(|(n, w)| serde_json::json!({"target": n, "weight": w})).collect::<Vec<_>>(),
-        "skin_srgb": head.skin_srgb,
-        "scalp_area_m2": head.scalp.area,
-        "bbox": {"min": lo, "max": hi},
-        "center": head.center(),
-        "crown_to_chin_m": head.landmarks.head_height(),
-        "eye_left": head.landmarks.eye_left,
-        "eye_right": head.landmarks.eye_right,
-        "landmarks": head.landmarks,
-        "scalp_uv_chart": "disc of radius 0.5 about (0.5, 0.5); +u from the right ear to the left ear, +v from the nape to the forehead",
-        "triangles": head.mesh.faces.len(),
-        "scalp_triangles": head.scalp.mesh.faces.len(),
-    });
-    let text = serde_json::to_string_pretty(&json)? + "\n";
-    strandhead_io::write_atomic(&dir.join("head.json"), text.as_bytes()).context("writing head.json")?;
-    Ok(())
-}
-
-/// scalp.obj: the scalp with its chart as texture coordinates (`vt` = the scalp UV, the disc
-/// of radius 0.5 about (0.5, 0.5)), so a density or colour map painted in that square lands
-/// where the hair reads it; normals from the whole head.
-fn scalp_obj(head: &Head) -> String {
-    use std::fmt::Write;
-    let s = &head.scalp;
-    let mut out = String::with_capacity(s.mesh.positions.len() * 90 + s.mesh.faces.len() * 40);
-    out.push_str("# strandhead scalp: metres, y up, +z forward; vt = scalp chart (u: right ear -> left ear, v: nape -> forehead)\n");
-    for p in &s.mesh.positions {
-        let _ = writeln!(out, "v {} {} {}", p.x, p.y, p.z);
-    }
-    for q in &s.uv {
-        let _ = writeln!(out, "vt {} {}", q.x, q.y);
-    }
-    for n in &s.normals {
-        let _ = writeln!(out, "vn {} {} {}", n.x, n.y, n.z);
-    }
-    out.push_str("g scalp\n");
-    for f in &s.mesh.faces {
-        let [a, b, c] = f.map(|i| i + 1);
-        let _ = writeln!(out, "f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}");
-    }
-    out
 }

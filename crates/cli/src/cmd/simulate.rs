@@ -6,8 +6,10 @@
 use anyhow::{bail, Context, Result};
 use glam::{Quat, Vec3};
 use std::path::{Path, PathBuf};
+use strandhead_folder::GroupKind;
 use strandhead_geom::StrandSet;
-use strandhead_hair::preview::{render_views, Scene};
+use strandhead_render::image::Image;
+use strandhead_render::preview;
 use strandhead_sim::{HeadMotion, Keyframe, Pose, SimParams, Simulator, Skinning};
 
 #[derive(clap::Args)]
@@ -41,7 +43,15 @@ pub struct Args {
     pub gif_every: usize,
     #[arg(long)]
     pub assets: Option<PathBuf>,
+    /// Print nothing but errors.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
 }
+
+/// Strands drawn per motion.gif frame (a stride subset of the simulated guides).
+const MOTION_GIF_STRANDS: usize = 1500;
+/// motion.gif's hair colour (linear RGB; the guides carry none).
+const MOTION_GIF_HAIR: [f32; 3] = [0.05, 0.025, 0.01];
 
 fn parse_vec3(s: &str, what: &str) -> Result<Vec3> {
     let v: Vec<f32> = s
@@ -95,27 +105,13 @@ pub fn run(a: Args) -> Result<()> {
     if a.gif_every == 0 {
         bail!("--gif-every must be at least 1");
     }
-    let head_json = a.dir.join("head.json");
-    let text = std::fs::read(&head_json).with_context(|| format!("reading {}", head_json.display()))?;
-    let meta: serde_json::Value =
-        serde_json::from_slice(&text).with_context(|| format!("{}: not JSON", head_json.display()))?;
-    let spec: strandhead_spec::head_words::HeadSpec = serde_json::from_value(
-        meta.get("attributes").cloned().with_context(|| format!("{}: no \"attributes\"", head_json.display()))?,
-    )
-    .with_context(|| format!("{}: \"attributes\" is not a head spec", head_json.display()))?;
     let assets = strandhead_head::Assets::locate_or_fetch(a.assets.as_deref()).context("locating the head assets")?;
-    let head = strandhead_head::Head::build(&spec, &assets).context("rebuilding the head from head.json")?;
-    let gpath = a.dir.join("hair_guides.data");
-    let guides = strandhead_io::read_strands(&gpath).with_context(|| format!("reading {}", gpath.display()))?;
+    let head = strandhead_folder::read::read_head(&a.dir, &assets)?;
+    let guides = strandhead_folder::read::read_guides(&a.dir, GroupKind::Scalp)?;
     if guides.is_empty() {
-        bail!("{}: no guide strands to simulate", gpath.display());
+        bail!("{}: no guide strands to simulate", a.dir.join(GroupKind::Scalp.guides_file()).display());
     }
-    let dpath = a.dir.join("hair.data");
-    let dense = if dpath.is_file() {
-        strandhead_io::read_strands(&dpath).with_context(|| format!("reading {}", dpath.display()))?
-    } else {
-        StrandSet::new()
-    };
+    let dense = strandhead_folder::read::read_dense(&a.dir, GroupKind::Scalp)?;
     let lm = &head.landmarks;
     let pivot = 0.5 * (lm.ear_left + lm.ear_right) - Vec3::Y * 0.02;
     let motion = match a.head_motion.as_deref() {
@@ -148,7 +144,9 @@ pub fn run(a: Args) -> Result<()> {
         Some(Skinning::new(&sim.rest(), &usd_src).context("binding dense hair to the guides")?)
     };
 
-    let staging = crate::outdir::Staging::new(&a.out)?;
+    let staging = strandhead_folder::Staging::new(&a.out)?;
+    // The camera of motion.gif is fixed by the rest frame, so the head moves in the picture.
+    let mut framing: Option<(Vec3, f32)> = None;
     let frames_dir = staging.path().join("frames");
     std::fs::create_dir(&frames_dir).with_context(|| format!("creating {}", frames_dir.display()))?;
     let mut usd_frames: Vec<Vec<Vec3>> = Vec::new();
@@ -157,7 +155,10 @@ pub fn run(a: Args) -> Result<()> {
     let mut per_frame = Vec::new();
     let rest = sim.rest();
     let mut sim_ms = 0.0f64;
+    let mut progress = crate::progress::make_progress(a.quiet);
+    progress.start("simulate", a.frames as usize);
     for f in 0..a.frames as usize {
+        progress.step(f + 1, "");
         if f > 0 {
             let ts = std::time::Instant::now();
             sim.step_frame();
@@ -184,16 +185,15 @@ pub fn run(a: Args) -> Result<()> {
             for v in mesh.positions.iter_mut() {
                 *v = pose.apply(*v);
             }
-            let scene = Scene {
-                head: &mesh,
-                skin_srgb: head.skin_srgb,
-                hair: &world,
-                hair_srgb: [0.25, 0.16, 0.1],
-                surface: &head,
-            };
-            gif_frames.push(render_views(&scene, 128, 160));
+            let (shown, _) = preview::stride_subset(&world, MOTION_GIF_STRANDS);
+            let (scene, c, r) =
+                preview::hair_scene(&mesh, head.skin_srgb, &shown, &[MOTION_GIF_HAIR], &[MOTION_GIF_HAIR])?;
+            let (c, r) = *framing.get_or_insert((c, r));
+            let views = preview::shaded_views(&scene, c, r, &[(0.0, 0.0), (-90.0, 0.0)], 160)?;
+            gif_frames.push(Image::grid(&views, 2)?);
         }
     }
+    progress.finish("simulate", t0.elapsed().as_secs_f64());
     let usd_strands = match &skin {
         Some(_) => usd_src.clone(),
         None => rest.filter(|_, s| s.len() >= 2),
@@ -215,17 +215,10 @@ pub fn run(a: Args) -> Result<()> {
     };
     let p = staging.path().join("hair_anim.usda");
     strandhead_io::write_curve_animation(&p, &anim).with_context(|| format!("writing {}", p.display()))?;
-    // GIF through the renderer's writer, at the playback rate.
     let p = staging.path().join("motion.gif");
-    let imgs: Vec<strandhead_render::image::Image> = gif_frames
-        .iter()
-        .map(|img| {
-            let v: Vec<f32> = img.as_raw().iter().map(|&b| b as f32 / 255.0).collect();
-            strandhead_render::image::Image::from_channels(img.width() as usize, img.height() as usize, 3, &v)
-        })
-        .collect();
     let delay_cs = ((100.0 * a.gif_every as f32 / a.fps).round() as u16).max(2);
-    strandhead_render::image::save_gif(&imgs, delay_cs, &p).with_context(|| format!("writing {}", p.display()))?;
+    strandhead_render::image::save_gif(&gif_frames, delay_cs, &p)
+        .with_context(|| format!("writing {}", p.display()))?;
     let s = sim.settle();
     let report = serde_json::json!({
         "frames": a.frames, "fps": a.fps, "substeps": a.substeps, "gravity": params.gravity, "wind": params.wind,
@@ -237,7 +230,11 @@ pub fn run(a: Args) -> Result<()> {
     let p = staging.path().join("sim.json");
     strandhead_io::write_atomic(&p, (serde_json::to_string_pretty(&report)? + "\n").as_bytes())
         .with_context(|| format!("writing {}", p.display()))?;
+    strandhead_folder::write::write_manifest(staging.path(), "simulate", "", Vec::new())?;
     staging.commit()?;
+    if a.quiet {
+        return Ok(());
+    }
     eprintln!("strandhead simulate: {} frames → {} in {:.1} s", a.frames, a.out.display(), t0.elapsed().as_secs_f64());
     Ok(())
 }

@@ -8,12 +8,13 @@
 //!   L1 + VGG perceptual with `--vgg DIR`, L1 only otherwise), and every dense strand's
 //!   root/tip colour is read from the field.
 //! - Prior mode (by default; `texture.prior_fit`): the same field is fitted to the melanin
-//!   colours of every dense strand (at its root and tip, `texture.prior_fit_samples`), and
-//!   the exported colours are the field's, so both modes export the same way. It costs
-//!   ≈ 4.3 s of the ≈ 24 s default run on 2 quiet cores; `--no-texture-field` (or
-//!   `texture.prior_fit = false`) exports the melanin colours directly instead.
+//!   colours of the guide strands (at root and tip, `texture.prior_fit_samples`) and read at
+//!   every dense strand, so both modes export the same way and the fit's cost does not grow
+//!   with the dense count (it did when it was fitted on the dense strands: 52 s at 60 000);
+//!   `--no-texture-field` (or `texture.prior_fit = false`) exports the melanin colours of
+//!   the dense strands directly instead.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use glam::Vec2;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -107,6 +108,7 @@ pub fn msds_options(t: &TextureConfig) -> MsdsOptions {
 /// The prior-mode fit's result: the field's colours of every strand and their error against
 /// the melanin colours (per channel, root and tip).
 pub struct PriorFit {
+    pub field: strandhead_guide::TextureField,
     pub colours: Vec<strandhead_guide::RootTip>,
     pub mean_error: f64,
     pub max_error: f32,
@@ -136,18 +138,19 @@ pub fn fit_prior(
         }
     }
     let mean_error = sum / (6 * colours.len().max(1)) as f64;
-    Ok(PriorFit { colours, mean_error, max_error })
+    Ok(PriorFit { field: f, colours, mean_error, max_error })
 }
 
 /// Runs the texture stage `o` asks for on `g` (replacing `g.colours`), timing it as "texture".
 pub fn run(
     g: &mut Generated,
     o: &super::generate::GenerateOptions,
-    t: &TextureConfig,
+    config: &strandhead_pipeline::Config,
     prompt: &str,
     progress: &mut dyn Progress,
     cancel: &AtomicBool,
 ) -> Result<()> {
+    let t = &config.texture;
     let diffusion = o.guidance.diffusion()?;
     if diffusion.is_none() && !t.prior_fit {
         return Ok(());
@@ -161,18 +164,24 @@ pub fn run(
     let colours: Vec<strandhead_guide::RootTip> = match diffusion {
         None => {
             progress.start("texture", 1);
-            let melanin: Vec<strandhead_guide::RootTip> = g.colours.iter().map(|c| (c.root, c.tip)).collect();
-            if melanin.len() != dense.strands.num_strands() {
-                bail!("{} melanin colours for {} dense strands", melanin.len(), dense.strands.num_strands());
-            }
-            let fit = fit_prior(&cfg, t, &dense.strands, &dense_uv, &melanin)?;
+            // The guides' melanin colours, drawn as the dense strands' are (same model, same
+            // seed), so the field sees the groom's colour statistics.
+            let melanin: Vec<strandhead_guide::RootTip> =
+                strandhead_pipeline::ColourModel::new(&g.spec.hair.color, &config.colour)
+                    .strands(g.guides.strands.num_strands(), o.seed)
+                    .iter()
+                    .map(|c| (c.root, c.tip))
+                    .collect();
+            let guide_uv: Vec<Vec2> = g.guides.roots.iter().map(|r| r.uv).collect();
+            let mut fit = fit_prior(&cfg, t, &g.guides.strands, &guide_uv, &melanin)?;
             progress.step(
                 1,
                 &format!(
-                    "texture field vs melanin colours: mean |error| {:.4}, max {:.4}",
+                    "texture field vs the guides' melanin colours: mean |error| {:.4}, max {:.4}",
                     fit.mean_error, fit.max_error
                 ),
             );
+            fit.colours = strand_root_tip(&fit.field, &dense.strands, &dense_uv, t.prior_fit_samples)?;
             fit.colours
         }
         Some(d) => {

@@ -23,6 +23,9 @@ pub struct Args {
     /// Folder with the unpacked head assets (default: $STRANDHEAD_ASSETS, the cache, or fetch).
     #[arg(long)]
     pub assets: Option<PathBuf>,
+    /// Print nothing but errors.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -30,22 +33,10 @@ pub fn run(a: Args) -> Result<()> {
         anyhow::bail!("--steps {}: use at most 20000", a.steps);
     }
     let assets = strandhead_head::Assets::locate_or_fetch(a.assets.as_deref()).context("locating the head assets")?;
-    let src = super::edit::read_folder(&a.hair_dir, &assets)?;
+    let src = strandhead_folder::ReadFolder::read(&a.hair_dir, &assets)?;
     let to_dir = PathBuf::from(&a.to);
-    let (dst_spec, what) = if to_dir.join("head.json").is_file() {
-        let t = std::fs::read_to_string(to_dir.join("head.json"))
-            .with_context(|| format!("reading {}", to_dir.join("head.json").display()))?;
-        let v: serde_json::Value =
-            serde_json::from_str(&t).with_context(|| format!("parsing {}", to_dir.join("head.json").display()))?;
-        let attrs = v
-            .get("attributes")
-            .cloned()
-            .ok_or_else(|| anyhow::anyhow!("{}: no \"attributes\"", to_dir.join("head.json").display()))?;
-        let hs: strandhead_spec::head_words::HeadSpec =
-            serde_json::from_value(attrs).context("head.json \"attributes\"")?;
-        (hs, format!("the head of {}", to_dir.display()))
-    } else if to_dir.is_dir() {
-        anyhow::bail!("--to {}: the folder has no head.json", to_dir.display());
+    let (dst_spec, what) = if to_dir.is_dir() {
+        (strandhead_folder::read_head_spec(&to_dir)?, format!("the head of {}", to_dir.display()))
     } else {
         let spec = strandhead_spec::parse_prompt(&a.to).map_err(|e| anyhow::anyhow!("--to {:?}: {e:?}", a.to))?;
         (spec.head, format!("the prompt {:?}", a.to))
@@ -55,25 +46,26 @@ pub fn run(a: Args) -> Result<()> {
     let groom = Groom::new(&src.head, src.guides, src.spec.hair.color.clone());
     let opts = TransferOptions { steps: a.steps, fringe: src.spec.hair.fringe, ..Default::default() };
     let (moved, rep) = transfer(&src.head, &dst, &groom, &opts)?;
-    eprintln!(
-        "transfer: {} strands onto {what}; {} points were inside the new head before the fit, {} moved by the final projection",
-        rep.strands, rep.points_inside_before_fit, rep.projected_points
-    );
+    if !a.quiet {
+        eprintln!(
+            "transfer: {} strands onto {what}; {} points were inside the new head before the fit, {} moved by the final projection",
+            rep.strands, rep.points_inside_before_fit, rep.projected_points
+        );
+    }
     let mut spec = src.spec;
     spec.head = dst_spec;
     let json =
         serde_json::to_string_pretty(&serde_json::json!({ "from": a.hair_dir, "to": a.to, "transfer": rep }))? + "\n";
-    super::edit::write_folder(
-        &a.out,
+    let r = strandhead_pipeline::Regroom {
         spec,
-        dst,
-        &moved,
-        src.dense_count,
-        &src.config,
-        src.seed,
-        before,
-        rep.projected_points,
-        "transfer",
-        &[("transfer.json", json)],
-    )
+        head: dst,
+        groom: &moved,
+        dense_count: src.dense_count,
+        config: &src.config,
+        seed: src.seed,
+        metrics_before: before,
+        projected_points: rep.projected_points,
+        made_by: "transfer",
+    };
+    super::edit::write_regroomed(&a.out, r, vec![("transfer.json".into(), json)], a.quiet)
 }

@@ -12,16 +12,20 @@ pub struct Staging {
     committed: bool,
 }
 
+fn parent_of(out: &Path) -> PathBuf {
+    match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
 impl Staging {
     /// Creates `out`'s parent if needed and an empty staging folder beside `out`.
     pub fn new(out: &Path) -> Result<Self> {
         if out.exists() && !out.is_dir() {
             bail!("-o {}: exists and is not a folder", out.display());
         }
-        let parent = match out.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
+        let parent = parent_of(out);
         std::fs::create_dir_all(&parent).with_context(|| format!("creating {}", parent.display()))?;
         let name = out.file_name().with_context(|| format!("-o {}: not a folder name", out.display()))?;
         let tmp = parent.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
@@ -30,6 +34,11 @@ impl Staging {
         }
         std::fs::create_dir(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
         Ok(Self { tmp, out: out.to_path_buf(), committed: false })
+    }
+
+    /// Fails early (before minutes of work) when `out` cannot become a folder.
+    pub fn probe(out: &Path) -> Result<()> {
+        Staging::new(out).map(drop).with_context(|| format!("-o {}: cannot write there", out.display()))
     }
 
     /// Where to write the files.
@@ -59,5 +68,40 @@ impl Drop for Staging {
         if !self.committed {
             let _ = std::fs::remove_dir_all(&self.tmp);
         }
+    }
+}
+
+/// `.NAME.partial` beside the output folder `out`: where an interrupted run keeps the
+/// checkpoint it resumes from (removed once the folder is complete).
+pub fn partial_dir(out: &Path) -> Result<PathBuf> {
+    let name = out.file_name().with_context(|| format!("-o {}: not a folder name", out.display()))?;
+    Ok(parent_of(out).join(format!(".{}.partial", name.to_string_lossy())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_dropped_staging_leaves_the_old_folder_and_a_commit_replaces_it() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("avatar");
+        std::fs::create_dir(&out).unwrap();
+        std::fs::write(out.join("old.txt"), b"old").unwrap();
+        {
+            let s = Staging::new(&out).unwrap();
+            std::fs::write(s.path().join("new.txt"), b"new").unwrap();
+        }
+        assert!(out.join("old.txt").is_file() && !out.join("new.txt").exists());
+        let s = Staging::new(&out).unwrap();
+        std::fs::write(s.path().join("new.txt"), b"new").unwrap();
+        s.commit().unwrap();
+        assert!(!out.join("old.txt").exists() && out.join("new.txt").is_file());
+        let names: Vec<_> = std::fs::read_dir(d.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("avatar")]);
+        std::fs::write(d.path().join("file"), b"x").unwrap();
+        let e = Staging::new(&d.path().join("file")).err().unwrap().to_string();
+        assert!(e.contains("not a folder"), "{e}");
+        assert_eq!(partial_dir(&out).unwrap(), d.path().join(".avatar.partial"));
     }
 }
