@@ -57,7 +57,7 @@ pub use error::{IoError, Location};
 pub use gltf::GltfMesh;
 pub use groom::{Groom, StrandColors};
 pub use mesh_data::{FaceGroups, MeshData, MeshExtras, VertexAttribute, VertexColors};
-pub use usda::{UsdMesh, UsdOptions};
+pub use usda::{UsdCurves, UsdMesh, UsdOptions};
 pub use usda_anim::{write_curve_animation, AnimatedMesh, CurveAnimation};
 
 use std::path::Path;
