@@ -20,13 +20,22 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod braid;
+pub mod braid_styles;
 pub mod dense;
 pub mod grow;
+pub mod loc;
 pub mod metrics;
+pub mod parted;
 pub mod preview;
 pub mod roots;
+pub mod scalp_braid;
+#[cfg(test)]
+mod sphere_head;
 pub mod style;
 pub mod surface;
+pub mod tie;
+pub mod twist;
 
 pub use dense::{densify, Dense};
 pub use grow::{grow_guides, GrowOptions, Guides, HairError};

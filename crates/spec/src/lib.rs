@@ -18,6 +18,7 @@
 //! assert_eq!(why.words, "black");
 //! ```
 
+pub mod braid_words;
 pub mod hair_words;
 pub mod head_words;
 pub mod tokens;
