@@ -3,9 +3,10 @@
 //! `cargo run --release -p strandhead-hair --example braid_sheet -- OUT.png [GUIDES] [PRESET...]`
 //! (env: VIEW_W view width, COLS columns, CURL 0..1, LENGTH metres, COLOR a colour word).
 use strandhead_hair::braid_styles::{apply, finish, preset};
-use strandhead_hair::preview::{contact_sheet, render_views, Scene};
 use strandhead_hair::roots::sample_roots;
 use strandhead_hair::HeadSurface;
+use strandhead_render::preview::{hair_scene, shaded_views};
+use strandhead_render::sheet::contact_sheet;
 use strandhead_spec::braid_words::BraidStyle;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -14,7 +15,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let guides: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(3000);
     let env = |k: &str, d: f32| std::env::var(k).ok().and_then(|s| s.parse().ok()).unwrap_or(d);
     let view_w = env("VIEW_W", 150.0) as u32;
-    let view_h = view_w * 6 / 5;
     let curl = env("CURL", 0.5);
     let length = env("LENGTH", 0.4);
     let styles: Vec<BraidStyle> = if args.len() > 3 {
@@ -49,23 +49,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "{name:18} {dt:5.2}s  {} strands, {inside} points inside the head, max {reach:.3} m from the scalp",
             strands.num_strands()
         );
-        let scene = Scene {
-            head: &head.mesh,
-            skin_srgb: head.skin_srgb,
-            hair: &strands,
-            hair_srgb: color.srgb,
-            surface: &head,
-        };
-        cells.push((name.to_string(), render_views(&scene, view_w, view_h)));
+        // Front, right side and back, through the project's preview renderer.
+        let c = color.srgb.map(strandhead_render::image::srgb_to_linear);
+        let (scene, ctr, r) = hair_scene(&head.mesh, head.skin_srgb, &strands, &[c], &[c])?;
+        let views = shaded_views(&scene, ctr, r, &[(0.0, 0.0), (-90.0, 0.0), (180.0, 0.0)], view_w as usize)?;
+        cells.push((name.to_string(), strandhead_render::image::Image::grid(&views, 3)?));
     }
     let columns = env("COLS", 3.0) as usize;
-    let sheet = contact_sheet(&cells, columns.max(1));
-    let file = std::io::BufWriter::new(std::fs::File::create(&out)?);
-    let enc = image::codecs::png::PngEncoder::new_with_quality(
-        file,
-        image::codecs::png::CompressionType::Best,
-        image::codecs::png::FilterType::Adaptive,
-    );
-    sheet.write_with_encoder(enc)?;
+    contact_sheet(&cells, columns.max(1))?.save_png(std::path::Path::new(&out))?;
     Ok(())
 }

@@ -7,10 +7,13 @@
 //!     def Mesh "Head"                     (optional) points, faceVertexCounts,
 //!                                         faceVertexIndices, normals (vertex),
 //!                                         primvars:displayColor (vertex, linear), extent
-//!     def BasisCurves "Hair"              type "linear", wrap "nonperiodic",
+//!     def BasisCurves "Hair"              (one or more curves prims, see [`encode_stage`])
+//!                                         type "linear", wrap "nonperiodic",
 //!                                         curveVertexCounts, points, widths, extent,
 //!                                         primvars:st (texCoord2f, uniform) = root UV,
 //!                                         primvars:displayColor (color3f, uniform, linear)
+//!     def Scope "Looks"                   (with UsdOptions::materials, the default)
+//!         def Material "Skin", "Hair"     UsdPreviewSurface, bound by material:binding
 //! ```
 //!
 //! Colours are written as **linear** RGB, as USD expects: callers state the space of their
@@ -44,12 +47,15 @@ pub struct UsdOptions {
     pub default_width: f32,
     /// Name of the root `Xform` (the stage's `defaultPrim`).
     pub root_name: String,
+    /// Write `UsdPreviewSurface` materials (skin, hair) bound to the head and the curves
+    /// (see [`crate::usd_looks`]).
+    pub materials: bool,
 }
 
 impl Default for UsdOptions {
     fn default() -> Self {
         // 70 µm: a typical human hair diameter.
-        Self { default_width: 7e-5, root_name: "Avatar".into() }
+        Self { default_width: 7e-5, root_name: "Avatar".into(), materials: true }
     }
 }
 
@@ -130,9 +136,13 @@ fn push_extent(out: &mut String, pts: &[Vec3]) {
     out.push('\n');
 }
 
-fn push_mesh(out: &mut String, m: &UsdMesh<'_>) {
+fn push_mesh(out: &mut String, m: &UsdMesh<'_>, opts: &UsdOptions) {
     let mesh = m.mesh;
-    out.push_str(&format!("    def Mesh \"{}\"\n    {{\n", m.name));
+    if opts.materials {
+        crate::usd_looks::push_bound_def(out, "Mesh", m.name, &opts.root_name, "Skin");
+    } else {
+        out.push_str(&format!("    def Mesh \"{}\"\n    {{\n", m.name));
+    }
     push_extent(out, &mesh.positions);
     out.push_str("        int[] faceVertexCounts = ");
     push_scalar_array(out, &vec![3u64; mesh.faces.len()], push_int);
@@ -156,9 +166,13 @@ fn push_mesh(out: &mut String, m: &UsdMesh<'_>) {
     out.push_str("        uniform token subdivisionScheme = \"none\"\n    }\n");
 }
 
-fn push_curves(out: &mut String, g: &Groom, opts: &UsdOptions) {
+fn push_curves(out: &mut String, prim: &str, g: &Groom, opts: &UsdOptions) {
     let s = &g.strands;
-    out.push_str("    def BasisCurves \"Hair\"\n    {\n");
+    if opts.materials {
+        crate::usd_looks::push_bound_def(out, "BasisCurves", prim, &opts.root_name, "Hair");
+    } else {
+        out.push_str(&format!("    def BasisCurves \"{prim}\"\n    {{\n"));
+    }
     out.push_str("        uniform token type = \"linear\"\n        uniform token wrap = \"nonperiodic\"\n");
     push_extent(out, s.points());
     out.push_str("        int[] curveVertexCounts = ");
@@ -211,9 +225,41 @@ pub fn encode_scene(
     opts: &UsdOptions,
     name: &str,
 ) -> Result<Vec<u8>, IoError> {
+    let curves: Vec<UsdCurves<'_>> = groom.map(|g| UsdCurves { name: "Hair", groom: g }).into_iter().collect();
+    encode_stage(head, &curves, opts, name)
+}
+
+/// One `BasisCurves` prim of a stage written by [`encode_stage`].
+#[derive(Clone, Copy, Debug)]
+pub struct UsdCurves<'a> {
+    /// Prim name (`[A-Za-z_][A-Za-z0-9_]*`, distinct from the others and the mesh's).
+    pub name: &'a str,
+    pub groom: &'a Groom,
+}
+
+/// Encodes a stage with an optional head mesh and any number of curves prims (several hair
+/// groups, or guides beside a display subset of the dense hair), in the order given.
+pub fn encode_stage(
+    head: Option<&UsdMesh<'_>>,
+    curves: &[UsdCurves<'_>],
+    opts: &UsdOptions,
+    name: &str,
+) -> Result<Vec<u8>, IoError> {
     check_prim_name(&opts.root_name, name)?;
     if !(opts.default_width.is_finite() && opts.default_width >= 0.0) {
         return Err(IoError::invalid(name, "default width must be finite and non-negative"));
+    }
+    let mut names: Vec<&str> = head.map(|h| h.name).into_iter().collect();
+    if opts.materials {
+        // The materials live in a "Looks" scope beside the prims.
+        names.push("Looks");
+    }
+    for c in curves {
+        check_prim_name(c.name, name)?;
+        if names.contains(&c.name) {
+            return Err(IoError::invalid(name, format!("two prims are named {}", c.name)));
+        }
+        names.push(c.name);
     }
     let mut out = String::new();
     out.push_str(&format!(
@@ -223,20 +269,33 @@ pub fn encode_scene(
     out.push_str(&format!("def Xform \"{}\" (\n    kind = \"component\"\n)\n{{\n", opts.root_name));
     if let Some(h) = head {
         check_prim_name(h.name, name)?;
-        if h.name == "Hair" && groom.is_some() {
-            return Err(IoError::invalid(name, "the head mesh cannot be named Hair (the curves prim is)"));
-        }
         let extras = MeshExtras { normals: h.normals, colors: h.colors, ..Default::default() };
         validate(h.mesh, &extras, name)?;
-        push_mesh(&mut out, h);
+        push_mesh(&mut out, h, opts);
     }
-    if let Some(g) = groom {
+    let mut hair_mean = None;
+    for (k, c) in curves.iter().enumerate() {
+        let g = c.groom;
         g.validate(name)?;
         let kept = g.filter(|i| g.strands.strand_len(i) >= 2);
-        if head.is_some() {
+        if head.is_some() || k > 0 {
             out.push('\n');
         }
-        push_curves(&mut out, &kept, opts);
+        push_curves(&mut out, c.name, &kept, opts);
+        // The hair material's colour: the first prim that carries colours (the scalp hair).
+        if hair_mean.is_none() {
+            hair_mean = kept.colors.as_ref().and_then(|c| crate::usd_looks::mean(&c.to_space(ColorSpace::Linear)));
+        }
+    }
+    if opts.materials {
+        use crate::usd_looks::{mean, push_looks};
+        let lin = |c: &crate::VertexColors| -> Vec<[f32; 3]> {
+            c.rgb.iter().map(|&v| convert_rgb(v, c.space, ColorSpace::Linear)).collect()
+        };
+        // Without colours: a mid skin tone and dark brown hair (linear).
+        let skin = head.map(|h| h.colors.as_ref().and_then(|c| mean(&lin(c))).unwrap_or([0.6, 0.38, 0.28]));
+        let hair = (!curves.is_empty()).then(|| hair_mean.unwrap_or([0.033, 0.013, 0.006]));
+        push_looks(&mut out, &opts.root_name, skin, hair);
     }
     out.push_str("}\n");
     Ok(out.into_bytes())
