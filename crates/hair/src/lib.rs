@@ -1,7 +1,9 @@
 //! strandhead-hair: hair from a [`HairSpec`]. It owns the procedural hairstyle library
 //! (one parameterised generator per style, grown on the scalp: [`grow`]), blue-noise root
 //! sampling ([`roots`]), guide → dense interpolation ([`dense`]), the hair quality metrics
-//! that `metrics.json` reports ([`metrics`]). Its pictures are drawn by strandhead-render.
+//! that `metrics.json` reports ([`metrics`]), and the braid, twist, loc and tie operators
+//! ([`braid_styles`] over [`braid`], [`twist`], [`loc`], [`tie`], [`scalp_braid`], [`parted`]).
+//! Its pictures are drawn by strandhead-render.
 //!
 //! It reads a head through the [`HeadSurface`] trait (implemented for
 //! [`strandhead_head::Head`]): a scalp mesh with UVs and normals, the head and face-volume
@@ -20,12 +22,21 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod braid;
+pub mod braid_styles;
 pub mod dense;
 pub mod grow;
+pub mod loc;
 pub mod metrics;
+pub mod parted;
 pub mod roots;
+pub mod scalp_braid;
+#[cfg(test)]
+mod sphere_head;
 pub mod style;
 pub mod surface;
+pub mod tie;
+pub mod twist;
 
 pub use dense::{densify, Dense};
 pub use grow::{grow_guides, GrowOptions, Guides, HairError};
