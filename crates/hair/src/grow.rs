@@ -1,24 +1,21 @@
-//! Growing guide strands on the scalp.
+//! Growing guide strands on the scalp: the layout stage of the groom model and the entry
+//! points ([`grow_guides`], [`grow_groom`]); the operators live in [`crate::groom`].
 //!
-//! Per strand, in order:
-//! 1. **Centreline**: integrate a direction field from the root. The field is the style's
-//!    combing direction ([`Flow`]) plus gravity (after `gravity_after` metres) plus a smooth
-//!    per-strand noise; the strand turns toward it over `bend` metres (stiffness). Each
-//!    step is pushed out of the head SDF to a stand-off that grows with the distance the
-//!    strand has travelled over the scalp (strands rooted higher lie on top of the ones they
-//!    pass, which is what gives hair its volume), and out of the face volume unless a
-//!    fringe was asked for. Growth stops at the strand's length or at the cut plane.
-//! 2. **Clumping**: strands gather toward their clump's centre strand, more toward the tip.
-//! 3. **Curl**: a helix (elliptic for waves) around the centreline in a parallel-transport
-//!    frame. Its radius is the style's; its angular frequency is solved per clump by
-//!    bisection so that the mean curvature of the resampled strand meets C_target (the
-//!    curvature of a strand sampled at P points is c ≈ 2 sin(θ/2) with θ the turning angle
-//!    per segment, so the frequency depends on the strand's length and P, and on how much
-//!    the centreline already bends). Neighbouring clumps get nearby phases from a smooth
-//!    field, so orientations stay coherent (CS_ori).
-//! 4. **Clean-up**: a final push out of the head (1 mm clearance) and of the face volume,
-//!    then arc-length resampling to exactly P points.
+//! **Centrelines**: per strand, integrate a direction field from the root. The field is the
+//! root's zone's combing direction ([`Flow`]) plus gravity (after `gravity_after` metres)
+//! plus a smooth per-strand noise; the strand turns toward it over `bend` metres
+//! (stiffness). Each step is pushed out of the head SDF to a stand-off that grows with the
+//! distance the strand has travelled over the scalp (strands rooted higher lie on top of the
+//! ones they pass, which is what gives hair its volume), and out of the face volume unless a
+//! fringe was asked for. Growth stops at the strand's length, at the hem's cut plane (or the
+//! fringe's cut line), or at the afro's ball.
+//!
+//! **Clean-up** after the operators: a final push out of the head ([`HEAD_CLEARANCE`]) and
+//! of the face volume ([`FACE_CLEARANCE`]), arc-length resampling to exactly P points, and
+//! flyaways combed back into their neighbours ([`FLYAWAY_MARGIN`]).
 
+use crate::groom::layout::{layout_density, zone_of, ZoneFrame};
+use crate::groom::{op_impl, GroomContext, GroomState};
 use crate::roots::{sample_roots, Root, ROOT_STANDOFF};
 use crate::style::{Cut, Flow, StyleParams};
 use crate::surface::{HeadLandmarks, HeadSurface};
@@ -26,8 +23,9 @@ use glam::Vec3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use strandhead_geom::strands::{polyline_length, resample_polyline_into};
+use strandhead_geom::strands::resample_polyline_into;
 use strandhead_geom::StrandSet;
+use strandhead_spec::groom::{groom_of, FringeKind, Groom};
 use strandhead_spec::hair_words::{HairSpec, Parting};
 
 /// Clearance kept from the head surface by every point after the root (metres): above the
@@ -96,22 +94,21 @@ pub(crate) struct Layout {
     pub lm: HeadLandmarks,
     /// x of the parting line, if any.
     pub part_x: Option<f32>,
+    /// The zones' frame (same centre and radius).
+    pub frame: ZoneFrame,
 }
 
 impl Layout {
     pub(crate) fn new(head: &dyn HeadSurface, parting: Parting) -> Layout {
-        let lm = head.landmarks();
-        let scalp = head.scalp_mesh();
-        let (lo, hi) = scalp.bounds().unwrap_or((lm.crown, lm.crown));
-        let r = 0.5 * (hi.x - lo.x).max(0.05);
-        let c = Vec3::new(0.5 * (lm.ear_left.x + lm.ear_right.x), lm.crown.y - 1.05 * r, 0.5 * (lo.z + hi.z));
+        let frame = ZoneFrame::new(head);
+        let (c, r, lm) = (frame.c, frame.r, frame.lm);
         let part_x = match parting {
             Parting::Left => Some(c.x + 0.4 * r),
             Parting::Right => Some(c.x - 0.4 * r),
             Parting::Centre => Some(c.x),
             Parting::None => None,
         };
-        Layout { c, r, lm, part_x }
+        Layout { c, r, lm, part_x, frame }
     }
 }
 
@@ -148,15 +145,27 @@ pub(crate) fn strand_rng(seed: u64, i: usize, salt: u64) -> ChaCha8Rng {
     )
 }
 
-/// Grows guide strands for `spec` on `head`.
+/// Grows guide strands for `spec` on `head`: its groom composition (the spec's own, or its
+/// style's library preset) through the stages of [`crate::groom`].
 pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -> Result<Guides, HairError> {
+    grow_groom(head, spec, &groom_of(spec), opt)
+}
+
+/// Grows the composition `groom` (with `spec` for what the composition does not hold:
+/// length class, curliness, volume and frizz as the metrics read them).
+pub fn grow_groom(
+    head: &dyn HeadSurface,
+    spec: &HairSpec,
+    groom: &Groom,
+    opt: &GrowOptions,
+) -> Result<Guides, HairError> {
     if opt.guides == 0 || opt.guides > 200_000 {
         return Err(HairError::GuideCount(opt.guides));
     }
     if opt.points < 3 || opt.points > 1000 {
         return Err(HairError::PointCount(opt.points));
     }
-    let params = StyleParams::from_spec(spec);
+    let params = StyleParams::from_groom(spec, groom);
     if spec.is_bald() {
         return Ok(Guides { strands: StrandSet::new(), roots: Vec::new(), clump: Vec::new(), params });
     }
@@ -167,25 +176,62 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
         head,
         if params.flow == Flow::Side && params.parting == Parting::None { Parting::Left } else { params.parting },
     );
-    let density = |p: Vec3, hairline: f32| root_density(&params, &lay, p, hairline);
+    let state = grow_layout(head, &params, &lay, opt)?;
+    let grower = Grower::new(head, &params, lay, opt.seed);
+    let ctx = GroomContext {
+        head,
+        params: &params,
+        groom,
+        frame: lay.frame,
+        seed: opt.seed,
+        points: opt.points,
+        grower: &grower,
+    };
+    let mut state = state;
+    for op in &groom.ops {
+        op_impl(op).apply(&mut state, &ctx)?;
+    }
+    let mut strands_pts = crate::groom::finish(&state, &ctx);
+    if params.lies_on_head() {
+        comb_flyaways(&grower, &mut strands_pts, &state.roots);
+    }
+    let mut strands = StrandSet::with_capacity(strands_pts.len(), strands_pts.len() * opt.points);
+    for s in &strands_pts {
+        strands.push_strand(s);
+    }
+    Ok(Guides { strands, roots: state.roots, clump: state.clump, params })
+}
+
+/// The layout stage: roots (hairline field × zone densities), their zones, clumps and
+/// target lengths, and the centrelines grown along the zones' flows (each smoothed and
+/// pushed out of the head, [`FINE`] points).
+fn grow_layout(
+    head: &dyn HeadSurface,
+    params: &StyleParams,
+    lay: &Layout,
+    opt: &GrowOptions,
+) -> Result<GroomState, HairError> {
+    let density = |p: Vec3, hairline: f32| root_density(params, lay, p, hairline);
     let roots = sample_roots(head, opt.guides, &density, opt.seed);
     let n = roots.len();
     if n == 0 {
         return Err(HairError::NoScalp);
     }
-
-    // Per-root target lengths: a length profile normalised to mean 1, times the spec length.
+    // Per-root target lengths: a vertical length profile times the zones' lengths, normalised
+    // to mean 1, times the groom's length.
     let length_noise = SmoothNoise::new(opt.seed ^ 0x1e57, 0.08);
     let profile: Vec<f32> = roots
         .iter()
         .map(|rt| {
             let t = smoothstep(lay.c.y - 0.2 * lay.r, lay.c.y + 0.85 * lay.r, rt.position.y);
-            params.side_length + (1.0 - params.side_length) * t
+            let vertical = params.side_length + (1.0 - params.side_length) * t;
+            vertical * lay.frame.blend(rt.position, &params.zones, |z| z.length.max(0.0))
         })
         .collect();
-    let mean_profile = profile.iter().sum::<f32>() / n as f32;
+    let mean_profile = (profile.iter().sum::<f32>() / n as f32).max(1e-6);
 
-    // Clumps: a random subset of the (blue-noise) roots are clump centres.
+    // Clumps: a random subset of the (blue-noise) roots are clump centres; a clump's id is
+    // its centre's index.
     let n_clumps = (n / params.clump_size.max(1)).max(1);
     let centre_pts: Vec<[f32; 3]> = roots[..n_clumps].iter().map(|r| r.position.to_array()).collect();
     let tree = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(&centre_pts);
@@ -207,7 +253,7 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
         })
         .collect();
 
-    let grower = Grower::new(head, &params, lay, opt.seed);
+    let grower = Grower::new(head, params, *lay, opt.seed);
     let centrelines: Vec<Vec<Vec3>> = (0..n)
         .into_par_iter()
         .map(|i| {
@@ -218,106 +264,23 @@ pub fn grow_guides(head: &dyn HeadSurface, spec: &HairSpec, opt: &GrowOptions) -
             fine
         })
         .collect();
-
-    let clumped: Vec<Vec<Vec3>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let c = clump[i] as usize;
-            let mut line = centrelines[i].clone();
-            if c != i && params.clump_strength > 0.0 {
-                let centre = &centrelines[c];
-                let offset = roots[i].position - roots[c].position;
-                // Only strands that go the same way gather: a clump centre across the
-                // parting (or across the whorl) hangs on the other side of the head, and
-                // pulling toward it dragged tips through the jaw, where the push-out threw
-                // them sideways (hooks under the bob's hem).
-                let len = polyline_length(&line).max(1e-4);
-                let dev =
-                    line.iter().zip(centre).map(|(a, b)| ((*a - line[0]) - (*b - centre[0])).length()).sum::<f32>()
-                        / FINE as f32;
-                let agree = 1.0 - smoothstep(0.1 * len, 0.2 * len, dev);
-                for (j, p) in line.iter_mut().enumerate() {
-                    let t = j as f32 / (FINE - 1) as f32;
-                    let a = agree * params.clump_strength * t.powf(params.clump_profile);
-                    // Gather toward the centre strand, keeping a little of the root offset so
-                    // the clump keeps some width.
-                    let target = centre[j] + offset * 0.25 * (1.0 - t);
-                    *p = p.lerp(target, a);
-                }
-            }
-            line
-        })
-        .collect();
-
-    // Curl: solve each clump's helix on its centre strand; members get the same helix
-    // scaled by their length, so every strand of a clump turns the same angle per point
-    // (curvature is scale-free) and neighbours stay in phase.
-    let phase_field = SmoothNoise::new(opt.seed ^ 0xc0e1, 0.12);
-    // Coils in step over a whole side of the head read as rings (the same phase at the same
-    // distance from the root): the afro's ball gets a phase field that turns faster, still
-    // gentle between neighbouring roots (CS_ori).
-    let phase_amp = std::f32::consts::PI * if params.envelope.is_some() { 0.6 } else { 0.5 };
-    // And each coil a little more of its own phase.
-    let phase_jitter = if params.envelope.is_some() { 0.2 } else { 0.12 };
-    // The afro's coils also wind at slightly different rates per strand, so neighbours that
-    // start in step drift apart toward the tips instead of lining up into rings.
-    // A smooth field of winding rates breaks the rings over the ball; a little per-strand
-    // spread keeps neighbours from lining up (within what CS_ori allows).
-    let omega_jitter = if params.envelope.is_some() { 0.02 } else { 0.0 };
-    let omega_field = SmoothNoise::new(opt.seed ^ 0x03e9, 0.1);
-    let radius_field = SmoothNoise::new(opt.seed ^ 0xd1a, 0.06);
-    let curl_len = |i: usize| match params.cut {
-        Cut::Length if params.envelope.is_none() => Some(lengths[i]),
-        _ => None,
-    };
-    let scale_len = |i: usize| curl_len(i).unwrap_or_else(|| polyline_length(&clumped[i])).max(1e-4);
-    let clump_curl: Vec<CurlParams> = (0..n_clumps)
-        .into_par_iter()
-        .map(|c| {
-            let mut rng = strand_rng(opt.seed, c, 0xc7);
-            let target = params.c_target * (1.0 + rng.gen_range(-0.03..0.03));
-            let rt = &roots[c];
-            let mut cp = CurlParams {
-                radius: params.curl_radius * (1.0 + 0.12 * radius_field.at(rt.position)),
-                roundness: params.curl_roundness,
-                phase: phase_amp * phase_field.at(rt.position),
-                omega: 0.0,
-            };
-            cp.omega = solve_omega(&clumped[c], &mut cp, curl_len(c), opt.points, target, params.coil);
-            cp
-        })
-        .collect();
-    let strands_pts: Vec<Vec<Vec3>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let c = clump[i] as usize;
-            let mut cp = clump_curl[c];
-            let scale = scale_len(i) / scale_len(c);
-            cp.radius *= scale;
-            cp.omega /= scale;
-            let mut rng = strand_rng(opt.seed, i, 0xc8);
-            cp.phase += rng.gen_range(-phase_jitter..phase_jitter);
-            if omega_jitter > 0.0 {
-                cp.omega *= 1.0 + 0.06 * omega_field.at(roots[i].position) + rng.gen_range(-omega_jitter..omega_jitter);
-            }
-            let curled = apply_curl(&clumped[i], &cp, curl_len(i));
-            let mut out = Vec::with_capacity(opt.points);
-            resample_polyline_into(&curled, opt.points, &mut out);
-            grower.clean(&mut out, &roots[i]);
-            out
-        })
-        .collect();
-
-    let mut strands_pts = strands_pts;
-    if params.lies_on_head() {
-        comb_flyaways(&grower, &mut strands_pts, &roots);
-    }
-
-    let mut strands = StrandSet::with_capacity(n, n * opt.points);
-    for s in &strands_pts {
+    let mut strands = StrandSet::with_capacity(n, n * FINE);
+    for s in &centrelines {
         strands.push_strand(s);
     }
-    Ok(Guides { strands, roots, clump, params })
+    // Hair that ends at its own length keeps it through the curl; a hem (plane, ball)
+    // decides where the rest ends.
+    let fixed_length = params.cut == Cut::Length && params.envelope.is_none();
+    Ok(GroomState {
+        strands,
+        zone: roots.iter().map(|r| zone_of(&lay.frame, r.position)).collect(),
+        roots,
+        clump,
+        clump_centre: (0..n_clumps as u32).collect(),
+        target_len: lengths.iter().map(|&l| fixed_length.then_some(l)).collect(),
+        strand_channels: Vec::new(),
+        point_channels: Vec::new(),
+    })
 }
 
 /// A guide standing out from the head more than this beyond the median of its neighbours
@@ -378,6 +341,7 @@ fn comb_flyaways(grower: &Grower, strands: &mut [Vec<Vec3>], roots: &[Root]) {
 /// and, for a mohawk, nothing outside the strip.
 pub(crate) fn root_density(params: &StyleParams, lay: &Layout, p: Vec3, hairline: f32) -> f32 {
     let mut w = 0.3 + 0.7 * smoothstep(0.0, 0.008, hairline);
+    w *= layout_density(&lay.frame, &params.hairline, &params.zones, p, hairline);
     if let Some(hw) = params.strip_half_width {
         w *= 1.0 - smoothstep(hw, hw + 0.004, (p.x - lay.c.x).abs());
     }
@@ -510,7 +474,7 @@ fn out_of_face(head: &dyn HeadSurface, mut p: Vec3, clearance: f32, centre_x: f3
 }
 
 /// The state a growing strand needs.
-struct Grower<'a> {
+pub(crate) struct Grower<'a> {
     head: &'a dyn HeadSurface,
     p: &'a StyleParams,
     lay: Layout,
@@ -572,27 +536,81 @@ impl<'a> Grower<'a> {
     }
 
     /// Stand-off from the head after travelling `s` metres.
-    fn layer(&self, s: f32) -> f32 {
-        ROOT_STANDOFF + clearance_at(s, LAYER_BASE - ROOT_STANDOFF) + (self.p.layer_rate * s).min(self.p.max_layer)
+    fn layer(&self, s: f32, volume: f32) -> f32 {
+        let v = volume.max(0.0);
+        ROOT_STANDOFF
+            + clearance_at(s, LAYER_BASE - ROOT_STANDOFF)
+            + (self.p.layer_rate * v * s).min(self.p.max_layer * v)
     }
 
     /// True when this root grows a fringe over the forehead.
     fn is_fringe(&self, root: &Root) -> bool {
         let q = root.position - self.lay.c;
-        self.p.fringe && q.z > 0.45 * self.lay.r && q.x.abs() < 0.75 * self.lay.r
+        if !(self.p.fringe && q.z > 0.45 * self.lay.r && q.x.abs() < 0.75 * self.lay.r) {
+            return false;
+        }
+        // A sparse (wispy) fringe: only a share of the front roots fall forward; the rest
+        // are combed back with the top. The draw is keyed by the root's place, so guides
+        // and dense strands agree.
+        let share = self.p.fringe_shape.map_or(1.0, |f| f.density);
+        share >= 1.0 || {
+            let key = (root.uv.x.to_bits() as usize).wrapping_mul(31) ^ (root.uv.y.to_bits() as usize);
+            strand_rng(self.seed, key, 0xf1e).gen::<f32>() < share
+        }
+    }
+
+    /// The flow a root's hair is combed along: its zone's, else the layout's.
+    fn flow_of(&self, root: &Root) -> Flow {
+        let zone = zone_of(&self.lay.frame, root.position);
+        self.p.zones.get(zone).flow.unwrap_or(self.p.flow)
+    }
+
+    /// The fringe's combing direction for a root `rq` from the skull centre.
+    fn fringe_dir(&self, rq: Vec3) -> Vec3 {
+        let r = self.lay.r;
+        match self.p.fringe_shape.map(|f| f.kind) {
+            Some(FringeKind::Curtain) => {
+                // Parted in the centre, sweeping out to both sides.
+                let side = if rq.x >= 0.0 { 1.0 } else { -1.0 };
+                Vec3::new(side * (0.45 + 1.1 * rq.x.abs() / r), -0.8, 0.55)
+            }
+            Some(FringeKind::SideSwept) => {
+                let side = if self.lay.part_x.is_some_and(|px| px < self.lay.c.x) { 1.0 } else { -1.0 };
+                Vec3::new(side * 0.9 + rq.x * 0.3 / r, -0.65, 0.55)
+            }
+            _ => Vec3::new(rq.x * 0.6 / r, -0.9, 0.6),
+        }
+    }
+
+    /// Height where a fringe strand rooted at `rq` (from the skull centre) is cut.
+    fn fringe_cut_y(&self, rq: Vec3) -> f32 {
+        let r = self.lay.r;
+        let f = self.p.fringe_shape.unwrap_or_default();
+        let eyes = self.lay.lm.eye_left.y;
+        let x = (rq.x / (0.75 * r)).clamp(-1.0, 1.0);
+        match f.kind {
+            // Shortest at the part, to the cheekbones (3 cm lower) at the ends.
+            FringeKind::Curtain => eyes + f.above_eyes_m + 0.012 - 0.045 * x.abs(),
+            // Slanting down toward the side it is swept to.
+            FringeKind::SideSwept => {
+                let side = if self.lay.part_x.is_some_and(|px| px < self.lay.c.x) { 1.0 } else { -1.0 };
+                eyes + f.above_eyes_m + 0.008 - 0.02 * (1.0 + side * x)
+            }
+            _ => eyes + f.above_eyes_m,
+        }
     }
 
     /// The combing direction at `p` for a strand from `root`, `s` metres along.
-    fn field(&self, p: Vec3, root: &Root, s: f32, fringe: bool) -> Vec3 {
+    fn field(&self, p: Vec3, root: &Root, s: f32, fringe: bool, flow: Flow) -> Vec3 {
         let (c, r) = (self.lay.c, self.lay.r);
         let q = p - c;
         let rq = root.position - c;
         let fall = smoothstep(c.y + 0.25 * r, c.y - 0.35 * r, p.y);
         let down = Vec3::NEG_Y + Vec3::new(q.x, 0.0, q.z).normalize_or_zero() * 0.05;
         if fringe {
-            return Vec3::new(rq.x * 0.6 / r, -0.9, 0.6);
+            return self.fringe_dir(rq);
         }
-        match self.p.flow {
+        match flow {
             Flow::Whorl => {
                 let whorl = c + Vec3::new(0.0, 0.55, -0.8) * r;
                 let away = p - whorl;
@@ -612,9 +630,11 @@ impl<'a> Grower<'a> {
                 d = d.lerp(quiff, front * 0.85);
                 d.lerp(down, fall * 0.6)
             }
-            Flow::Parting | Flow::Back | Flow::Side => {
-                let (top, back_comb) = match self.p.flow {
+            Flow::Parting | Flow::Back | Flow::Side | Flow::Forward => {
+                let (top, back_comb) = match flow {
                     Flow::Back => (Vec3::new(rq.x * 0.25 / r, -0.25, -1.0), 1.0),
+                    // Forward over the top toward the forehead (a Caesar, a bowl).
+                    Flow::Forward => (Vec3::new(rq.x * 0.3 / r, -0.3, 1.0), 1.0),
                     Flow::Side => {
                         let px = self.lay.part_x.unwrap_or(c.x + 0.4 * r);
                         let side = if root.position.x > px { 1.0 } else { -1.0 };
@@ -670,8 +690,10 @@ impl<'a> Grower<'a> {
         // Strands of a clump share most of their noise, so neighbours stay alike.
         let mut crng = strand_rng(self.seed, clump, 0x9e1);
         let fringe = self.is_fringe(root);
+        let flow = self.flow_of(root);
+        let zone = *self.p.zones.get(zone_of(&self.lay.frame, root.position));
         let plane = match (self.p.cut, fringe) {
-            (_, true) => Some((self.lay.lm.eye_left.y + 0.022, 0.0)),
+            (_, true) => Some((self.fringe_cut_y(root.position - self.lay.c), 0.0)),
             (Cut::Plane { above_chin, back_rise }, _) => Some((self.lay.lm.chin.y + above_chin, back_rise)),
             _ => None,
         };
@@ -696,16 +718,18 @@ impl<'a> Grower<'a> {
         let mut pts = vec![root.position];
         let n0 = root.normal;
         let comb = {
-            let f = self.field(root.position, root, 0.0, fringe);
+            let f = self.field(root.position, root, 0.0, fringe, flow);
             (f - n0 * f.dot(n0)).normalize_or(n0.any_orthonormal_vector())
         };
-        let lift = if fringe { 0.3 } else { self.p.lift };
+        let lift = if fringe { 0.3 } else { (self.p.lift * zone.lift).min(1.5) };
         let mut d = (comb * lift.cos() + n0 * lift.sin()).normalize();
         let mut p = root.position;
         let mut s = 0.0f32;
-        let gather = matches!(self.p.flow, Flow::Ponytail | Flow::Bun);
-        let combed =
-            matches!(self.p.flow, Flow::Whorl | Flow::Parting | Flow::Back | Flow::Side | Flow::Ponytail | Flow::Bun);
+        let gather = matches!(flow, Flow::Ponytail | Flow::Bun);
+        let combed = matches!(
+            flow,
+            Flow::Whorl | Flow::Parting | Flow::Back | Flow::Side | Flow::Forward | Flow::Ponytail | Flow::Bun
+        );
         // Ponytail / bun: after the tie the strand steers along a path (tail or ball).
         let mut tail: Option<(Vec3, f32, f32)> = None; // (arrival point, arc at arrival, tail length)
         let mut in_tail = false;
@@ -713,10 +737,10 @@ impl<'a> Grower<'a> {
         // A root the lift left below its stand-off starts its layer that much lower.
         let v_root = (self.head.head_sdf(root.position).0 - ROOT_STANDOFF).min(0.0);
         while s < max_len {
-            let layer = self.layer(s) + v_root * (1.0 - smoothstep(0.0, 0.004, s));
+            let layer = self.layer(s, zone.volume) + v_root * (1.0 - smoothstep(0.0, 0.004, s));
             let mut t = match tail {
                 Some((arrive, s0, _)) => self.tail_target(arrive, s - s0 + 3.0 * h, index) - p,
-                None => self.field(p, root, s, fringe),
+                None => self.field(p, root, s, fringe, flow),
             }
             .normalize_or(d);
             if !in_tail {
@@ -731,8 +755,8 @@ impl<'a> Grower<'a> {
             let g = g.normalize_or(n0);
             // Below the widest part of the skull, falling hair hangs free instead of
             // being combed around the jaw and neck.
-            let hang = match self.p.flow {
-                Flow::Parting | Flow::Back | Flow::Side => {
+            let hang = match flow {
+                Flow::Parting | Flow::Back | Flow::Side | Flow::Forward => {
                     smoothstep(self.lay.c.y - 0.2 * self.lay.r, self.lay.c.y - 0.6 * self.lay.r, p.y)
                 }
                 _ => 0.0,
@@ -802,7 +826,7 @@ impl<'a> Grower<'a> {
             s += step.max(1e-6);
             pts.push(p);
             if gather && tail.is_none() && p.distance(self.tie.0) < 0.02 {
-                let remaining = match self.p.flow {
+                let remaining = match flow {
                     Flow::Ponytail => 0.28 + rng.gen_range(-0.03..0.03),
                     _ => 0.125 + rng.gen_range(-0.01..0.01),
                 };
@@ -868,7 +892,7 @@ impl<'a> Grower<'a> {
 
     /// Final pass: out of the head by [`HEAD_CLEARANCE`], out of the face volume (except
     /// for a fringe); the root stays where it is.
-    fn clean(&self, pts: &mut [Vec3], root: &Root) {
+    pub(crate) fn clean(&self, pts: &mut [Vec3], root: &Root) {
         let fringe = self.is_fringe(root) || self.p.fringe;
         push_out(self.head, pts, root.normal, !fringe, self.lay.c.x, self.bounds);
         pts[0] = root.position;
@@ -886,166 +910,9 @@ fn rotate_about(v: Vec3, axis: Vec3, angle: f32) -> Vec3 {
     v * c + axis.cross(v) * s + axis * axis.dot(v) * (1.0 - c)
 }
 
-/// Helix parameters around a centreline.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct CurlParams {
-    pub radius: f32,
-    pub roundness: f32,
-    pub phase: f32,
-    /// Angular frequency per metre of centreline.
-    pub omega: f32,
-}
-
-/// Curls `line` (evenly sampled centreline) with a helix in its parallel-transport frame;
-/// cuts the result at arc length `cut` when given.
-pub(crate) fn apply_curl(line: &[Vec3], cp: &CurlParams, cut: Option<f32>) -> Vec<Vec3> {
-    if cp.omega <= 0.0 || cp.radius <= 0.0 || line.len() < 3 {
-        return line.to_vec();
-    }
-    let total = polyline_length(line);
-    let ramp = (0.2 * total).clamp(1e-4, 0.015);
-    let mut out = Vec::with_capacity(line.len());
-    let mut t0 = (line[1] - line[0]).normalize_or(Vec3::NEG_Y);
-    // Start frame: the side direction, so neighbouring strands start alike.
-    let mut n1 = t0.cross(Vec3::Y);
-    if n1.length_squared() < 1e-6 {
-        n1 = t0.cross(Vec3::X);
-    }
-    n1 = n1.normalize();
-    let mut s = 0.0f32;
-    let mut arc = 0.0f32;
-    let mut prev: Option<Vec3> = None;
-    for k in 0..line.len() {
-        if k > 0 {
-            s += line[k].distance(line[k - 1]);
-            let t1 = if k + 1 < line.len() { (line[k + 1] - line[k - 1]).normalize_or(t0) } else { t0 };
-            // Parallel transport: rotate n1 by the rotation taking t0 to t1.
-            let axis = t0.cross(t1);
-            let sin = axis.length();
-            if sin > 1e-7 {
-                let ang = sin.atan2(t0.dot(t1));
-                n1 = rotate_about(n1, axis / sin, ang);
-            }
-            n1 = (n1 - t1 * n1.dot(t1)).normalize_or(n1);
-            t0 = t1;
-        }
-        let n2 = t0.cross(n1);
-        let a = cp.omega * s + cp.phase;
-        let r = cp.radius * smoothstep(0.0, ramp, s);
-        let p = line[k] + (n1 * a.cos() + n2 * (cp.roundness * a.sin())) * r;
-        if let (Some(q), Some(cut)) = (prev, cut) {
-            let seg = p.distance(q);
-            if arc + seg >= cut {
-                let f = ((cut - arc) / seg.max(1e-9)).clamp(0.0, 1.0);
-                out.push(q.lerp(p, f));
-                return out;
-            }
-            arc += seg;
-        }
-        prev = Some(p);
-        out.push(p);
-    }
-    out
-}
-
-fn resampled_c_mean(line: &[Vec3], points: usize) -> f32 {
-    let mut out = Vec::with_capacity(points);
-    resample_polyline_into(line, points, &mut out);
-    let c = strandhead_geom::curvatures(&out);
-    if c.is_empty() {
-        0.0
-    } else {
-        c.iter().sum::<f32>() / c.len() as f32
-    }
-}
-
-/// Keeps the helix radius below what the curvature target allows for this strand's
-/// sampling (a helix of radius R has curvature at most 1/R).
-fn clump_radius_limit(line: &[Vec3], cut: Option<f32>, points: usize, c_target: f32, radius: f32, coil: f32) -> f32 {
-    let len = cut.unwrap_or_else(|| polyline_length(line)).max(1e-4);
-    let seg = len / (points - 1) as f32;
-    let kappa = 2.0 * (c_target / 2.0).min(0.99).asin() / seg;
-    radius.min(coil.clamp(0.05, 0.95) / kappa.max(1e-3))
-}
-
-/// Finds the curl frequency that gives `line` (curled, cut, resampled to `points`) the
-/// mean curvature `target`; returns 0 when the centreline alone already bends enough.
-fn solve_omega(line: &[Vec3], cp: &mut CurlParams, cut: Option<f32>, points: usize, target: f32, coil: f32) -> f32 {
-    cp.radius = clump_radius_limit(line, cut, points, target, cp.radius, coil);
-    let eval = |cp: &CurlParams| resampled_c_mean(&apply_curl(line, cp, cut), points);
-    cp.omega = 0.0;
-    if eval(cp) >= target {
-        return 0.0;
-    }
-    // Scan up geometrically to the first frequency that bends enough (the resampled
-    // curvature is not monotone once a turn spans only a few points), then bisect.
-    let mut lo = 0.0f32;
-    let mut hi = 0.05 / cp.radius;
-    loop {
-        cp.omega = hi;
-        if eval(cp) >= target {
-            break;
-        }
-        lo = hi;
-        hi *= 1.3;
-        if hi > 6.0 / cp.radius {
-            return lo;
-        }
-    }
-    for _ in 0..14 {
-        let mid = 0.5 * (lo + hi);
-        cp.omega = mid;
-        if eval(cp) < target {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn line(len: f32) -> Vec<Vec3> {
-        (0..FINE).map(|i| Vec3::new(0.0, -len * i as f32 / (FINE - 1) as f32, 0.0)).collect()
-    }
-
-    #[test]
-    fn curl_is_a_helix_of_the_asked_radius_around_the_centreline() {
-        let cp = CurlParams { radius: 0.005, roundness: 1.0, phase: 0.3, omega: 300.0 };
-        let c = apply_curl(&line(0.2), &cp, None);
-        assert_eq!(c.len(), FINE);
-        for p in &c[FINE / 4..] {
-            let r = Vec3::new(p.x, 0.0, p.z).length();
-            assert!((r - 0.005).abs() < 2e-4, "radius {r}");
-        }
-        // The root stays put; a cut shortens the strand to the cut length.
-        assert_eq!(c[0], Vec3::ZERO);
-        let cut = apply_curl(&line(0.2), &cp, Some(0.1));
-        assert!((polyline_length(&cut) - 0.1).abs() < 1e-3);
-    }
-
-    #[test]
-    fn solved_frequency_meets_the_curvature_target() {
-        for target in [0.05f32, 0.1, 0.2] {
-            let l = line(0.3);
-            let mut cp = CurlParams { radius: 0.01, roundness: 0.8, phase: 0.0, omega: 0.0 };
-            cp.omega = solve_omega(&l, &mut cp, Some(0.3), 100, target, 0.55);
-            let got = resampled_c_mean(&apply_curl(&l, &cp, Some(0.3)), 100);
-            assert!((got - target).abs() < 0.02 * target, "target {target}: got {got}");
-        }
-        // A centreline that already bends enough gets no curl.
-        let bent: Vec<Vec3> = (0..FINE)
-            .map(|i| {
-                let a = 6.0 * i as f32 / (FINE - 1) as f32;
-                Vec3::new(a.cos(), a.sin(), 0.0) * 0.05
-            })
-            .collect();
-        let mut cp = CurlParams { radius: 0.01, roundness: 1.0, phase: 0.0, omega: 0.0 };
-        assert_eq!(solve_omega(&bent, &mut cp, None, 100, 0.02, 0.55), 0.0);
-    }
 
     #[test]
     fn smooth_noise_is_bounded_and_smooth() {

@@ -1,12 +1,15 @@
-//! strandhead-hair: hair from a [`HairSpec`]. It owns the procedural hairstyle library
-//! (one parameterised generator per style, grown on the scalp: [`grow`]), blue-noise root
-//! sampling ([`roots`]), guide → dense interpolation ([`dense`]), the hair quality metrics
-//! that `metrics.json` reports ([`metrics`]) and simple preview images ([`preview`]).
+//! strandhead-hair: hair from a [`HairSpec`]. It owns the groom model at run time
+//! ([`groom`]: a [`Groom`] composition — scalp zones, hairline field, flows — grown on the
+//! scalp, then an ordered stack of operators: cut, fringe, clump, curl, frizz, and what
+//! further operators add), the growth of centrelines ([`grow`]), blue-noise root sampling
+//! ([`roots`]), guide → dense interpolation ([`dense`]), the hair quality metrics that
+//! `metrics.json` reports ([`metrics`]) and simple preview images ([`preview`]).
 //!
 //! It reads a head through the [`HeadSurface`] trait (implemented for
 //! [`strandhead_head::Head`]): a scalp mesh with UVs and normals, the head and face-volume
 //! SDFs and a few landmarks. It must not know about prompts as text (it reads the parsed
-//! [`HairSpec`]), file formats, the CLI or the differentiable renderer.
+//! [`HairSpec`] and the composition the spec crate built), file formats, the CLI or the
+//! differentiable renderer.
 //!
 //! ```no_run
 //! use strandhead_hair::{grow_guides, GrowOptions, metrics};
@@ -21,6 +24,7 @@
 //! ```
 
 pub mod dense;
+pub mod groom;
 pub mod grow;
 pub mod metrics;
 pub mod preview;
@@ -29,8 +33,10 @@ pub mod style;
 pub mod surface;
 
 pub use dense::{densify, Dense};
-pub use grow::{grow_guides, GrowOptions, Guides, HairError};
+pub use groom::{GroomOp, GroomState};
+pub use grow::{grow_groom, grow_guides, GrowOptions, Guides, HairError};
 pub use roots::Root;
+pub use strandhead_spec::groom::Groom;
 pub use strandhead_spec::hair_words::HairSpec;
 pub use style::StyleParams;
 pub use surface::{HeadLandmarks, HeadSurface};

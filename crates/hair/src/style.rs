@@ -1,31 +1,10 @@
-//! Style parameters: what each hairstyle generator does, as numbers a user can read
-//! (`strandhead styles` prints them) and the grower follows.
+//! Growth parameters: a groom composition resolved into the numbers the grower follows
+//! (`strandhead styles` prints them).
 
 use serde::Serialize;
+pub use strandhead_spec::groom::Flow;
+use strandhead_spec::groom::{groom_of, Fringe, Groom, Hairline, Zones};
 use strandhead_spec::hair_words::{Curliness, HairSpec, LengthClass, Parting, Style};
-
-/// How hair is combed: the direction field the strands are integrated along.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Flow {
-    /// Away from a whorl at the back of the crown (short cuts); the front lifts into a
-    /// small quiff instead of falling into the face.
-    Whorl,
-    /// Away from the parting over the top, then down (bobs, shoulder-length, long hair).
-    Parting,
-    /// Straight back over the top, then down the back (slicked-back).
-    Back,
-    /// All across to one side from a side parting (side-swept).
-    Side,
-    /// Along the scalp normal, stiff (spiky, mohawk).
-    Up,
-    /// Radially out of the skull centre (afro).
-    Radial,
-    /// Gathered to a tie point at the back of the head, then a tail falls from it.
-    Ponytail,
-    /// Gathered to a tie point at the top back, then wound into a ball.
-    Bun,
-}
 
 /// Where the growth stops.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -94,6 +73,8 @@ pub struct StyleParams {
     pub strip_half_width: Option<f32>,
     /// Hair may cover the forehead (bangs).
     pub fringe: bool,
+    /// The fringe's shape when there is one.
+    pub fringe_shape: Option<Fringe>,
     pub parting: Parting,
     pub length_class: LengthClass,
     /// Target mean strand length (metres, polyline).
@@ -102,6 +83,10 @@ pub struct StyleParams {
     pub c_target: f32,
     pub volume: f32,
     pub frizz: f32,
+    /// Per-zone length / flow / lift / volume / density.
+    pub zones: Zones,
+    /// The hairline's density field.
+    pub hairline: Hairline,
 }
 
 impl StyleParams {
@@ -113,238 +98,56 @@ impl StyleParams {
         self.cut == Cut::Length && !matches!(self.flow, Flow::Ponytail | Flow::Bun)
     }
 
-    /// The generator parameters for a hair spec.
+    /// The growth parameters for a hair spec: its groom composition (its own, or its
+    /// style's library preset) resolved.
     pub fn from_spec(spec: &HairSpec) -> StyleParams {
+        StyleParams::from_groom(spec, &groom_of(spec))
+    }
+
+    /// The growth parameters of a composition: the layout's, then every operator's
+    /// [`GroomOp::prepare`](crate::groom::GroomOp::prepare) in stack order.
+    pub fn from_groom(spec: &HairSpec, g: &Groom) -> StyleParams {
+        let lay = &g.layout;
         let mut p = StyleParams {
-            style: spec.style,
-            flow: Flow::Whorl,
+            style: Style::from_name(&g.preset).unwrap_or(spec.style),
+            flow: lay.flow,
             cut: Cut::Length,
-            lift: 0.45,
-            bend: 0.02,
-            gravity: 0.3,
-            gravity_after: 0.03,
-            side_length: 0.6,
-            layer_rate: 0.08,
-            max_layer: 0.012,
+            lift: lay.lift,
+            bend: lay.bend,
+            gravity: lay.gravity,
+            gravity_after: lay.gravity_after,
+            side_length: lay.side_length,
+            layer_rate: lay.layer_rate,
+            max_layer: lay.max_layer,
+            // Without a clump operator strands still share their combing noise in groups
+            // of this size, but do not gather.
             clump_size: 20,
-            clump_strength: 0.35,
+            clump_strength: 0.0,
             clump_profile: 1.5,
             clump_length_spread: 0.0,
-            noise: 0.12,
-            curl_radius: 0.006,
-            curl_roundness: 0.6,
-            coil: 0.55,
-            envelope: None,
+            noise: lay.noise,
+            curl_radius: 0.0,
+            curl_roundness: 1.0,
+            coil: 0.0,
+            envelope: lay.envelope_m,
             hem_curve: 0.0,
             hem_jitter: 0.003,
-            taper: 0.0,
-            strip_half_width: None,
-            fringe: spec.fringe,
-            parting: spec.parting,
+            taper: lay.taper,
+            strip_half_width: lay.strip.map(|s| s.half_width_m),
+            fringe: false,
+            fringe_shape: None,
+            parting: lay.parting,
             length_class: spec.length,
-            length_m: spec.length_m,
+            length_m: g.length_m,
             curliness: spec.curliness,
-            c_target: spec.c_target,
+            c_target: g.c_target,
             volume: spec.volume,
             frizz: spec.frizz,
+            zones: lay.zones,
+            hairline: lay.hairline,
         };
-        let long_cut = |class: LengthClass| match class {
-            LengthClass::Chin => Cut::Plane { above_chin: 0.01, back_rise: 0.03 },
-            LengthClass::Shoulder => Cut::Plane { above_chin: -0.085, back_rise: 0.0 },
-            _ => Cut::Plane { above_chin: -0.27, back_rise: -0.03 },
-        };
-        match spec.style {
-            Style::Bald => {}
-            Style::BuzzCut => {
-                p.lift = 0.22;
-                p.bend = 0.015;
-                p.side_length = 0.8;
-                p.gravity = 0.0;
-                p.layer_rate = 0.0;
-                p.max_layer = 0.0;
-                p.clump_strength = 0.0;
-                p.noise = 0.02;
-                // The short strand's wave lies in the scalp's tangent plane: a round helix
-                // dips toward the skin by its radius, and pushing those turns back out flattens them.
-                p.curl_roundness = 0.2;
-                // The class's curvature (C 0.02 is 2 rad of turning over a 1 cm strand) as a
-                // fine ripple (±0.5 mm, ±17°) rather than an S of ±2.8 mm that swings ±50°:
-                // those crossed their neighbours and the skin showed through as speckles.
-                p.coil = 0.1;
-            }
-            Style::Crew => {
-                p.side_length = 0.45;
-                p.lift = 0.55;
-            }
-            Style::Spiky => {
-                p.flow = Flow::Up;
-                p.lift = 1.2;
-                p.bend = 0.08;
-                p.gravity = 0.0;
-                p.side_length = 0.45;
-                // Spikes: clumps that close early into cones, each of its own height.
-                p.clump_size = 18;
-                p.clump_strength = 0.92;
-                p.clump_profile = 0.8;
-                p.clump_length_spread = 0.15;
-                p.noise = 0.06;
-            }
-            Style::Mohawk => {
-                p.flow = Flow::Up;
-                p.lift = 1.3;
-                p.bend = 0.1;
-                p.gravity = 0.0;
-                p.side_length = 0.85;
-                // Spiked crest: clumps gather early and stand at their own heights, so the
-                // top is ragged instead of a flat-topped block.
-                p.clump_size = 16;
-                p.clump_strength = 0.75;
-                p.clump_profile = 1.0;
-                p.clump_length_spread = 0.12;
-                p.noise = 0.05;
-                p.strip_half_width = Some(0.022);
-            }
-            Style::SlickedBack => {
-                p.flow = Flow::Back;
-                p.lift = 0.25;
-                p.bend = 0.025;
-                p.gravity = 0.15;
-                p.side_length = 0.55;
-                p.layer_rate = 0.05;
-                p.max_layer = 0.006;
-                p.clump_strength = 0.2;
-                p.noise = 0.04;
-            }
-            Style::SideSwept => {
-                p.flow = Flow::Side;
-                p.lift = 0.35;
-                p.side_length = 0.55;
-                p.clump_strength = 0.3;
-            }
-            Style::Tousled => {
-                p.lift = 0.6;
-                p.side_length = 0.65;
-                p.clump_size = 12;
-                p.clump_strength = 0.55;
-                p.noise = 0.35;
-            }
-            Style::Pixie => {
-                p.side_length = 0.55;
-                p.lift = 0.4;
-                p.clump_strength = 0.45;
-                p.noise = 0.15;
-            }
-            Style::Bob | Style::ShoulderLength | Style::LongStraight | Style::LongWavy => {
-                p.flow = Flow::Parting;
-                p.cut = long_cut(spec.length);
-                p.lift = 0.3;
-                p.bend = 0.02;
-                p.gravity = 1.0;
-                p.gravity_after = 0.02;
-                p.side_length = 1.0;
-                p.clump_size = 24;
-                p.clump_strength = 0.35;
-                p.noise = 0.06;
-                p.curl_radius = 0.012;
-                p.curl_roundness = 0.35;
-                // A bob is cut blunt; longer hair gets a U-shaped, feathered hem and gathers
-                // toward the back as it falls.
-                let (curve, jitter, taper) = match spec.length {
-                    LengthClass::Chin => (0.0, 0.003, 0.0),
-                    LengthClass::Shoulder => (0.02, 0.01, 0.04),
-                    _ => (0.06, 0.02, 0.07),
-                };
-                p.hem_curve = curve;
-                p.hem_jitter = jitter;
-                p.taper = taper;
-            }
-            Style::Curly | Style::TightCurls => {
-                let tight = spec.style == Style::TightCurls;
-                if spec.length >= LengthClass::Chin {
-                    p.flow = Flow::Parting;
-                    p.cut = long_cut(spec.length);
-                    p.gravity = if tight { 0.5 } else { 0.8 };
-                    p.side_length = 1.0;
-                    p.hem_jitter = 0.015;
-                    p.taper = 0.05;
-                } else {
-                    p.lift = if tight { 0.9 } else { 0.6 };
-                    p.side_length = 0.7;
-                }
-                p.curl_roundness = if tight { 1.0 } else { 0.85 };
-                if tight {
-                    // Coils: each strand its own tight spring, standing out from the scalp
-                    // (coily hair shrinks and builds volume instead of lying down).
-                    p.clump_size = 8;
-                    p.clump_strength = 0.15;
-                    p.curl_radius = 0.004;
-                    p.coil = 0.88;
-                    p.max_layer = 0.04;
-                    p.layer_rate = 0.35;
-                } else {
-                    // Curls: strands gather into ringlets, looser corkscrews that lie closer.
-                    p.clump_size = 16;
-                    p.clump_strength = 0.55;
-                    p.curl_radius = 0.008;
-                    p.coil = 0.5;
-                    p.max_layer = 0.025;
-                    p.layer_rate = 0.18;
-                }
-            }
-            Style::Afro => {
-                p.flow = Flow::Radial;
-                // A ball around the head; its thickness follows the asked length (the
-                // strands are longer than the thickness: they coil).
-                p.envelope = Some(0.5 * spec.length_m);
-                p.lift = 1.2;
-                p.bend = 0.03;
-                p.gravity = 0.0;
-                p.side_length = 0.8;
-                p.clump_size = 10;
-                p.clump_strength = 0.3;
-                // Frizz: strands that are not parallel keep in-step coils from lining up
-                // into bands.
-                p.noise = 0.32;
-                p.curl_radius = 0.004;
-                p.curl_roundness = 1.0;
-                p.coil = 0.85;
-            }
-            Style::Ponytail => {
-                p.flow = Flow::Ponytail;
-                p.lift = 0.15;
-                p.bend = 0.015;
-                // Combed up to the band; the tail hangs by its own path.
-                p.gravity = 0.0;
-                p.side_length = 1.0;
-                p.layer_rate = 0.02;
-                p.max_layer = 0.004;
-                // The bundle is the clump: clumping by point index would tear strands that
-                // reach the tie at different distances.
-                p.clump_strength = 0.0;
-                p.noise = 0.05;
-                p.curl_radius = 0.01;
-                p.curl_roundness = 0.4;
-            }
-            Style::Bun => {
-                p.flow = Flow::Bun;
-                p.lift = 0.15;
-                p.bend = 0.015;
-                p.gravity = 0.0;
-                p.side_length = 1.0;
-                p.layer_rate = 0.02;
-                p.max_layer = 0.004;
-                p.clump_strength = 0.0;
-                p.noise = 0.04;
-                p.curl_radius = 0.006;
-                p.curl_roundness = 0.4;
-            }
-        }
-        // Volume scales the layer the hair builds over the scalp; messiness the noise.
-        p.layer_rate *= spec.volume;
-        p.max_layer *= spec.volume;
-        p.noise *= spec.frizz;
-        if let Some(t) = p.envelope.as_mut() {
-            *t *= spec.volume.sqrt();
+        for op in &g.ops {
+            crate::groom::op_impl(op).prepare(&mut p);
         }
         p
     }

@@ -321,6 +321,10 @@ pub struct HairSpec {
     pub parting: Parting,
     /// Hair allowed over the forehead (bangs / fringe).
     pub fringe: bool,
+    /// The groom composition the words asked for; `None` grows the library preset of
+    /// `style` ([`crate::groom::groom_of`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groom: Option<crate::groom::Groom>,
 }
 
 impl Default for HairSpec {
@@ -351,6 +355,7 @@ impl HairSpec {
             frizz: 1.0,
             parting: Parting::None,
             fringe: false,
+            groom: None,
         }
     }
 
@@ -526,10 +531,10 @@ const ELDERLY_WORDS: &[&str] =
     &["elderly", "old", "grandmother", "grandfather", "grandma", "grandpa", "aged", "senior", "wrinkled", "wrinkles"];
 
 /// A phrase match: token range plus the table value.
-struct Hit<T> {
-    range: Range<usize>,
-    phrase: &'static str,
-    value: T,
+pub(crate) struct Hit<T> {
+    pub(crate) range: Range<usize>,
+    pub(crate) phrase: &'static str,
+    pub(crate) value: T,
 }
 
 /// All clean, unused, non-overlapping occurrences of `phrase`, skipping ones followed by a
@@ -570,12 +575,12 @@ fn find_all(toks: &Tokens, phrase: &str, owner_rule: bool) -> Vec<Range<usize>> 
 
 /// Matches every phrase of `table` (longest first, rule 3), consumes the matches and returns
 /// them sorted by position. Adjective tables obey rule 2 (see [`take_nouns`] for the rest).
-fn take_all<T: Copy>(toks: &mut Tokens, table: &[(&'static str, T)]) -> Vec<Hit<T>> {
+pub(crate) fn take_all<T: Copy>(toks: &mut Tokens, table: &[(&'static str, T)]) -> Vec<Hit<T>> {
     take_impl(toks, table, true)
 }
 
 /// Like [`take_all`] for words that are never another noun's adjective ("hair", "bald").
-fn take_nouns<T: Copy>(toks: &mut Tokens, table: &[(&'static str, T)]) -> Vec<Hit<T>> {
+pub(crate) fn take_nouns<T: Copy>(toks: &mut Tokens, table: &[(&'static str, T)]) -> Vec<Hit<T>> {
     take_impl(toks, table, false)
 }
 
@@ -596,11 +601,17 @@ fn take_impl<T: Copy>(toks: &mut Tokens, table: &[(&'static str, T)], owner_rule
     hits
 }
 
-fn words_of(toks: &Tokens, r: &Range<usize>) -> String {
+pub(crate) fn words_of(toks: &Tokens, r: &Range<usize>) -> String {
     toks.words[r.clone()].iter().map(|t| t.text.as_str()).collect::<Vec<_>>().join(" ")
 }
 
-fn decide(decisions: &mut Vec<Decision>, words: impl Into<String>, field: &str, value: impl Into<String>, rule: &str) {
+pub(crate) fn decide(
+    decisions: &mut Vec<Decision>,
+    words: impl Into<String>,
+    field: &str,
+    value: impl Into<String>,
+    rule: &str,
+) {
     decisions.push(Decision { words: words.into(), field: field.to_string(), value: value.into(), rule: rule.into() });
 }
 
@@ -636,6 +647,10 @@ pub fn parse(toks: &mut Tokens, _head: &HeadSpec, decisions: &mut Vec<Decision>)
     let female = FEMALE_WORDS.iter().any(|w| toks.contains(w));
     let elderly = ELDERLY_WORDS.iter().any(|w| toks.contains(w));
 
+    // Hairstyle words (cuts, fringes, curl types, hairlines) first: "bald fade" and "bald
+    // on top" are cuts, not rule 1.
+    let style_hits = crate::style_words::take(toks);
+
     // Rule 1: bald.
     let bald = take_nouns(
         toks,
@@ -650,6 +665,14 @@ pub fn parse(toks: &mut Tokens, _head: &HeadSpec, decisions: &mut Vec<Decision>)
             ..HairSpec::default()
         };
         decide(decisions, words_of(toks, &b.range), "hair.style", "bald", "bald means no hair");
+        // Contradictions ("bald with a ponytail"): bald wins over every other hair word;
+        // each is recorded as overridden rather than left in `ignored`.
+        let styles = take_all(toks, NOUNS).into_iter().chain(take_all(toks, ADJECTIVES)).map(|h| h.range);
+        let mut overridden: Vec<Range<usize>> = style_hits.iter().map(|h| h.range.clone()).chain(styles).collect();
+        overridden.sort_by_key(|r| r.start);
+        for r in overridden {
+            decide(decisions, words_of(toks, &r), "hair.style", "(not used)", "bald wins over every other hair word");
+        }
         return spec;
     }
 
@@ -671,6 +694,8 @@ pub fn parse(toks: &mut Tokens, _head: &HeadSpec, decisions: &mut Vec<Decision>)
         ("afro", Style::Afro),
         ("fro", Style::Afro),
         ("ponytail", Style::Ponytail),
+        ("high ponytail", Style::Ponytail),
+        ("low ponytail", Style::Ponytail),
         ("pony tail", Style::Ponytail),
         ("bun", Style::Bun),
         ("top knot", Style::Bun),
@@ -716,6 +741,7 @@ pub fn parse(toks: &mut Tokens, _head: &HeadSpec, decisions: &mut Vec<Decision>)
             ("cut", ()),
             ("style", ()),
             ("classic", ()),
+            ("dyed", ()),
         ],
     );
 
@@ -822,7 +848,12 @@ pub fn parse(toks: &mut Tokens, _head: &HeadSpec, decisions: &mut Vec<Decision>)
 
     // ---- Resolve the style (rules 3-5).
     let explicit_len = last_wins(toks, &length_hits, "hair.length", |(c, _)| c.name().to_string(), decisions);
-    let explicit_curl = last_wins(toks, &curl_hits, "hair.curliness", |c| c.name().to_string(), decisions);
+    let explicit_curl =
+        last_wins(toks, &curl_hits, "hair.curliness", |c| c.name().to_string(), decisions).or_else(|| {
+            let (c, phrase) = crate::style_words::implied_curl(&style_hits)?;
+            decide(decisions, phrase, "hair.curliness", c.name(), "the curl type names the curliness");
+            Some(c)
+        });
     let style = if let Some(s) = last_wins(toks, &nouns, "hair.style", |s| s.name().to_string(), decisions) {
         if let Some(a) = adjectives.last() {
             decide(
@@ -835,6 +866,9 @@ pub fn parse(toks: &mut Tokens, _head: &HeadSpec, decisions: &mut Vec<Decision>)
         }
         s
     } else if let Some(s) = last_wins(toks, &adjectives, "hair.style", |s| s.name().to_string(), decisions) {
+        s
+    } else if let Some((s, phrase)) = crate::style_words::base_style(&style_hits, female) {
+        decide(decisions, phrase, "hair.style", s.name(), "the cut word starts from this preset");
         s
     } else {
         // No style word: from length and curliness (rule 5), else the defaults (rule 7).
@@ -859,6 +893,11 @@ pub fn parse(toks: &mut Tokens, _head: &HeadSpec, decisions: &mut Vec<Decision>)
 
     // ---- Length, clamped into the style's range (rule 5).
     let (lo, hi) = style.length_range();
+    let explicit_len = explicit_len.or_else(|| {
+        let c = crate::style_words::implied_length(&style_hits)?;
+        decide(decisions, "(cut word)", "hair.length", c.name(), "the cut word implies this length");
+        Some((c, 1.0))
+    });
     let (length, length_scale) = match explicit_len {
         Some((c, scale)) => {
             let clamped = c.clamp(lo, hi);
@@ -941,7 +980,7 @@ pub fn parse(toks: &mut Tokens, _head: &HeadSpec, decisions: &mut Vec<Decision>)
         None => matches!(style, Style::Pixie),
     };
 
-    HairSpec {
+    let mut spec = HairSpec {
         style,
         length,
         length_m,
@@ -952,7 +991,11 @@ pub fn parse(toks: &mut Tokens, _head: &HeadSpec, decisions: &mut Vec<Decision>)
         frizz,
         parting,
         fringe,
-    }
+        groom: None,
+    };
+    // Hairstyle words edit the style's composition.
+    crate::style_words::apply(toks, &mut spec, &style_hits, decisions);
+    spec
 }
 
 /// The parting a style has when the prompt names none.

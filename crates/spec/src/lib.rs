@@ -18,8 +18,12 @@
 //! assert_eq!(why.words, "black");
 //! ```
 
+pub mod edit_words;
+pub mod groom;
+mod groom_presets;
 pub mod hair_words;
 pub mod head_words;
+pub mod style_words;
 pub mod tokens;
 
 use serde::{Deserialize, Serialize};
