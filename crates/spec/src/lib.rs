@@ -19,9 +19,13 @@
 //! ```
 
 pub mod braid_words;
+pub mod edit_words;
 pub mod face_words;
+pub mod groom;
+mod groom_presets;
 pub mod hair_words;
 pub mod head_words;
+pub mod style_words;
 pub mod tokens;
 
 use serde::{Deserialize, Serialize};
