@@ -135,6 +135,11 @@ impl HairGeometrySds {
         Self::new(Box::new(g), prompt, head, opts)
     }
 
+    /// What loading the guidance noticed but did not refuse.
+    pub fn load_notes(&self) -> Vec<String> {
+        self.guidance.load_notes()
+    }
+
     /// The guidance's name.
     pub fn name(&self) -> String {
         format!("hair-geometry SDS ({})", self.guidance.name())

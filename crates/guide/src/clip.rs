@@ -29,9 +29,13 @@ pub struct ClipText {
 }
 
 impl ClipText {
-    /// Builds the model from `vb` (rooted at the weight file; names start with `text_model.`).
+    /// Builds the model from `vb` (rooted at the weight file). Names start with `text_model.`
+    /// as in released SD 1.5 folders; files saved by transformers ≥ 5 drop that prefix (found
+    /// by the parity fixtures), and those load too.
     pub fn new(vb: VarBuilder, spec: &ClipSpec) -> Result<Self> {
-        let vb = vb.pp("text_model");
+        let prefixed = vb.contains_tensor("text_model.embeddings.token_embedding.weight")
+            || !vb.contains_tensor("embeddings.token_embedding.weight");
+        let vb = if prefixed { vb.pp("text_model") } else { vb };
         let (d, eps) = (spec.hidden_size, spec.layer_norm_eps);
         let e = vb.pp("embeddings");
         let token = embedding(spec.vocab_size, d, e.pp("token_embedding"))?;

@@ -147,6 +147,18 @@ pub fn unet_spec(f: &JsonFile) -> Result<UNetSpec, GuideError> {
     }
     let groups = f.usize_or("norm_num_groups", Some(32))?;
     check_groups(f, &channels, groups)?;
+    if groups != 32 {
+        // Found by the diffusers parity fixtures: candle's DownBlock2D / UpBlock2D build their
+        // resnets with its default 32 groups whatever the config says, so any other value
+        // would silently compute something else than diffusers does.
+        return Err(GuideError::malformed(
+            &f.path,
+            format!(
+                "norm_num_groups {groups}: only 32 (SD 1.5's) is supported; candle's UNet blocks build their \
+                 resnets with 32 groups whatever the config says, so {groups} would not compute what diffusers computes"
+            ),
+        ));
+    }
     if f.value.get("up_block_types").is_some() {
         // candle mirrors the down blocks; a model whose up blocks differ cannot be built.
         let up = f.str_list("up_block_types")?;

@@ -102,6 +102,11 @@ pub trait Guidance {
     fn preferred_size(&self) -> usize;
     /// A short name for logs and reports.
     fn name(&self) -> String;
+    /// What loading noticed but did not refuse (unused tensors by name, unusual sizes), for
+    /// the user to see; empty by default.
+    fn load_notes(&self) -> Vec<String> {
+        Vec::new()
+    }
     /// MSDS: a multi-step denoising of the noised render `req.image` to a target image of the
     /// same size (`None`: this guidance cannot make targets, the default).
     fn multi_step_target(

@@ -40,7 +40,10 @@ pub struct HumanNormOptions {
     pub geometry_guidance_scale: f64,
     /// CFG scale of the texture model (paper: 7.5).
     pub texture_guidance_scale: f64,
+    /// t range of the geometry passes (normal, depth).
     pub timesteps: TimestepRange,
+    /// t range of the colour pass's ControlNet SDS (official: up to 0.98).
+    pub texture_timesteps: TimestepRange,
     /// Multiplier of the ControlNet residuals.
     pub controlnet_scale: f64,
     /// The unconditional prompt of CFG.
@@ -57,6 +60,7 @@ impl Default for HumanNormOptions {
             geometry_guidance_scale: 50.0,
             texture_guidance_scale: 7.5,
             timesteps: TimestepRange::geometry(),
+            texture_timesteps: TimestepRange::texture(),
             controlnet_scale: 1.0,
             negative_prompt: String::new(),
             seed: 0,
@@ -83,6 +87,11 @@ pub struct SdModel {
     dtype: DType,
     device: Device,
     embeddings: BTreeMap<String, Tensor>,
+    /// What loading noticed but did not refuse (unused tensors, a VAE `sample_size` that
+    /// differs from the UNet's latent size, a size other than SD 1.5's).
+    pub notes: Vec<String>,
+    /// Render side: the UNet's `sample_size` (latent side) × the VAE's downscale.
+    image_size: usize,
 }
 
 impl SdModel {
@@ -124,8 +133,30 @@ impl SdModel {
                 ),
             ));
         }
-        let w = WeightFile::find(&folder.join("unet"))?;
-        let vb = WeightFile::open(&w, device)?.var_builder(dtype, device);
+        let image_size = unet_spec.sample_size * vae_spec.downscale();
+        let mut notes = Vec::new();
+        if vae_spec.sample_size != image_size {
+            // Some VAE folders (fine-tuned VAEs swapped in) carry another sample_size; the
+            // UNet's latent size decides what the pipeline renders.
+            notes.push(format!(
+                "{}: sample_size {} differs from the UNet's {} latents × {} = {image_size}; rendering at {image_size}²",
+                vae_cfg.path.display(),
+                vae_spec.sample_size,
+                unet_spec.sample_size,
+                vae_spec.downscale()
+            ));
+        }
+        if image_size != 512 {
+            notes.push(format!(
+                "{}: {}² latents × {} = {image_size}² images, not SD 1.5's 64² latents at 512²",
+                unet_cfg.path.display(),
+                unet_spec.sample_size,
+                vae_spec.downscale()
+            ));
+        }
+        let fp16 = dtype == DType::F16;
+        let w = WeightFile::find_for(&folder.join("unet"), fp16)?;
+        let (vb, unet_used) = WeightFile::open(&w, device)?.tracked(dtype, device);
         let unet = build(
             &w,
             UNet2DConditionModel::new(
@@ -136,10 +167,10 @@ impl SdModel {
                 unet_spec.config.clone(),
             ),
         )?;
-        let w = WeightFile::find(&folder.join("vae"))?;
-        let vae = build(&w, VaeEncoder::new(WeightFile::open(&w, device)?.var_builder(dtype, device), &vae_spec))?;
+        let w = WeightFile::find_for(&folder.join("vae"), fp16)?;
+        let (vb, vae_used) = WeightFile::open(&w, device)?.tracked(dtype, device);
+        let vae = build(&w, VaeEncoder::new(vb.clone(), &vae_spec))?;
         let decoder = if decoder {
-            let vb = WeightFile::open(&w, device)?.var_builder(dtype, device);
             Some(build(
                 &w,
                 AutoEncoderKL::new(vb, vae_spec.in_channels, vae_spec.in_channels, vae_spec.config.clone()),
@@ -147,8 +178,18 @@ impl SdModel {
         } else {
             None
         };
-        let w = WeightFile::find(&folder.join("text_encoder"))?;
-        let text = build(&w, ClipText::new(WeightFile::open(&w, device)?.var_builder(dtype, device), &clip_spec))?;
+        let w = WeightFile::find_for(&folder.join("text_encoder"), fp16)?;
+        let (vb, text_used) = WeightFile::open(&w, device)?.tracked(dtype, device);
+        let text = build(&w, ClipText::new(vb, &clip_spec))?;
+        for used in [&unet_used, &vae_used, &text_used] {
+            let mut unused = used.unused();
+            if decoder.is_none() && used.path == vae_used.path {
+                unused.retain(|n| !n.starts_with("decoder.") && !n.starts_with("post_quant_conv."));
+            }
+            if !unused.is_empty() {
+                notes.push(format!("{}: {} unused tensors: {}", used.path.display(), unused.len(), unused.join(", ")));
+            }
+        }
         Ok(Self {
             folder: folder.to_path_buf(),
             unet_spec,
@@ -161,12 +202,14 @@ impl SdModel {
             dtype,
             device: device.clone(),
             embeddings: BTreeMap::new(),
+            notes,
+            image_size,
         })
     }
 
     /// Image side the VAE expects.
     pub fn image_size(&self) -> usize {
-        self.vae.spec().sample_size
+        self.image_size
     }
 
     /// The text embedding (1, L, D) of `text`, computed once per distinct text.
@@ -180,6 +223,26 @@ impl SdModel {
         let e = self.text.forward(&ids)?.detach();
         self.embeddings.insert(text.to_string(), e.clone());
         Ok(e)
+    }
+
+    /// The tokenizer (for parity checks and diagnostics).
+    pub fn tokenizer(&self) -> &ClipTokenizer {
+        &self.tokenizer
+    }
+
+    /// The text encoder.
+    pub fn text_encoder(&self) -> &ClipText {
+        &self.text
+    }
+
+    /// The VAE encoder half.
+    pub fn vae_encoder(&self) -> &VaeEncoder {
+        &self.vae
+    }
+
+    /// The UNet.
+    pub fn unet(&self) -> &UNet2DConditionModel {
+        &self.unet
     }
 
     /// Number of cached embeddings.
@@ -236,6 +299,25 @@ impl SdModel {
         let parts = out.chunk(2, 0)?;
         Ok((parts[0].clone(), parts[1].clone()))
     }
+}
+
+/// Loads the ControlNet folder `dir` (config.json + weights; the `.fp16` variant first when
+/// `dtype` is F16); returns the network and what loading noticed (unused tensors by name).
+pub fn load_controlnet(dir: &Path, device: &Device, dtype: DType) -> Result<(ControlNet, Vec<String>), GuideError> {
+    if !dir.is_dir() {
+        return Err(GuideError::Missing { path: dir.to_path_buf(), what: "the ControlNet folder".into() });
+    }
+    let cfg = JsonFile::read(&dir.join("config.json"), "the ControlNet config")?;
+    let spec = controlnet_spec(&cfg)?;
+    let w = WeightFile::find_for(dir, dtype == DType::F16)?;
+    let (vb, used) = WeightFile::open(&w, device)?.tracked(dtype, device);
+    let net = build(&w, ControlNet::new(vb, &spec))?;
+    let unused = used.unused();
+    let mut notes = Vec::new();
+    if !unused.is_empty() {
+        notes.push(format!("{}: {} unused tensors: {}", w.display(), unused.len(), unused.join(", ")));
+    }
+    Ok((net, notes))
 }
 
 /// Standard normal samples from a seeded stream (Box–Muller).
@@ -346,6 +428,7 @@ pub struct HumanNormGuidance {
     depth: Option<SdModel>,
     colour: Option<(SdModel, ControlNet)>,
     opts: HumanNormOptions,
+    control_notes: Vec<String>,
 }
 
 impl HumanNormGuidance {
@@ -372,6 +455,7 @@ impl HumanNormGuidance {
             });
         }
         opts.timesteps.validate()?;
+        opts.texture_timesteps.validate()?;
         let (dev, dt) = (&opts.device, opts.dtype);
         let (normal, depth) = if geometry {
             (
@@ -381,29 +465,29 @@ impl HumanNormGuidance {
         } else {
             (None, None)
         };
+        let mut control_notes = Vec::new();
         let colour = if texture {
             let m = SdModel::load_with(&dir.join(NORMAL_ALIGNED), dev, dt, true)?;
-            let cdir = dir.join(CONTROLNET_NORMAL);
-            let cfg = JsonFile::read(&cdir.join("config.json"), "the ControlNet config")?;
-            let spec = controlnet_spec(&cfg)?;
-            if spec.unet.config.cross_attention_dim != m.unet_spec.config.cross_attention_dim {
+            let (net, notes) = load_controlnet(&dir.join(CONTROLNET_NORMAL), dev, dt)?;
+            if net.spec().unet.config.cross_attention_dim != m.unet_spec.config.cross_attention_dim {
                 return Err(GuideError::malformed(
-                    &cfg.path,
+                    dir.join(CONTROLNET_NORMAL).join("config.json"),
                     "cross_attention_dim differs from the normal-aligned UNet's",
                 ));
             }
-            let w = WeightFile::find(&cdir)?;
-            let net = build(&w, ControlNet::new(WeightFile::open(&w, dev)?.var_builder(dt, dev), &spec))?;
+            control_notes = notes;
             Some((m, net))
         } else {
             None
         };
-        Ok(Self { normal, depth, colour, opts: opts.clone() })
+        Ok(Self { normal, depth, colour, opts: opts.clone(), control_notes })
     }
 
-    /// The prompt the model sees: prompt + pass suffix + view suffix.
+    /// The prompt the model sees: prompt + pass suffix + `", only head"` + view suffix, as
+    /// StrandHead's prompt processor writes it for head cameras (`"{s}, only head, left side
+    /// view"`).
     pub fn full_prompt(prompt: &str, kind: PassKind, view: strandhead_render::ViewWord) -> String {
-        format!("{prompt}{}{}", kind.prompt_suffix(), view.suffix())
+        format!("{prompt}{}, only head{}", kind.prompt_suffix(), view.suffix())
     }
 
     fn rng(&self, step: usize, kind: PassKind) -> rand_chacha::ChaCha8Rng {
@@ -439,7 +523,8 @@ impl Guidance for HumanNormGuidance {
         };
         let uncond = model.embed(&neg)?;
         let cond = model.embed(&text)?;
-        let draw = SdsDraw::sample(model, req.images.batch, &self.opts.timesteps, req.step, req.steps, &mut rng)?;
+        let range = if req.kind == PassKind::Colour { &self.opts.texture_timesteps } else { &self.opts.timesteps };
+        let draw = SdsDraw::sample(model, req.images.batch, range, req.step, req.steps, &mut rng)?;
         let (loss, grad) = sds_images(model, req.images, &uncond, &cond, scale, &draw, control)?;
         Ok(GuidanceOutput { loss, grad, timestep: draw.t })
     }
@@ -485,6 +570,17 @@ impl Guidance for HumanNormGuidance {
         })?;
         let img = resize_bchw(&model.decode(&x0)?, req.image.height, req.image.width)?;
         Ok(Some(crate::msds::tensor_image(&img)?))
+    }
+
+    /// Every loaded folder's notes (unused tensors by name, sizes other than SD 1.5's).
+    fn load_notes(&self) -> Vec<String> {
+        let models = [self.normal.as_ref(), self.depth.as_ref(), self.colour.as_ref().map(|c| &c.0)];
+        models
+            .into_iter()
+            .flatten()
+            .flat_map(|m| m.notes.iter().cloned())
+            .chain(self.control_notes.iter().cloned())
+            .collect()
     }
 
     fn preferred_size(&self) -> usize {

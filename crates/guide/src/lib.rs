@@ -38,7 +38,7 @@ pub mod tokenizer;
 pub mod vae;
 
 pub use adapter::{HairGeometrySds, HairSdsOptions};
-pub use candle_core::Device;
+pub use candle_core::{DType, Device};
 pub use device::device_from_name;
 pub use guidance::{Guidance, GuidanceOutput, GuidanceRequest, ImageBatch, PassKind};
 pub use msds::{MsdsLoss, MsdsOptions, TargetRequest};
@@ -46,7 +46,7 @@ pub use sds::{NoiseSchedule, Prediction, TimestepRange};
 pub use texture::{
     fit_root_tip, strand_root_tip, FieldAdam, FieldInputs, GridLookup, RootTip, TextureField, TextureFieldConfig,
 };
-pub use texture_stage::{HairTextureStage, TextureStageOptions, TextureStepReport};
+pub use texture_stage::{HairTextureStage, MsdsCameras, TextureStageOptions, TextureStepReport};
 
 use std::path::PathBuf;
 

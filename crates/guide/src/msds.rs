@@ -1,8 +1,9 @@
 //! MSDS (HumanNorm's multi-step score distillation) for the fine texture stage: the render's
 //! latent is noised to t ∈ [500, 510], a few DDIM steps of the (ControlNet-conditioned,
 //! classifier-free guided) denoiser bring it back to t = 0, and the decoded image becomes a
-//! fixed target that the render follows under L1 + a perceptual loss. Each target is kept
-//! for `refresh_every` optimisation steps of its view.
+//! fixed target that the render follows under L1 + a perceptual loss. As in StrandHead's
+//! strand-texture-fine stage, the views come from a fixed camera set and each view keeps its
+//! target until a step that is a multiple of `refresh_every` (`per_editing_step`) visits it.
 //!
 //! This module holds the network-independent parts: the options, the DDIM loop over any
 //! noise predictor ([`ddim_to_x0`]), the target cache, the request a
@@ -61,6 +62,28 @@ pub fn ddim_timesteps(t0: usize, steps: usize) -> Vec<usize> {
     ts
 }
 
+/// One deterministic DDIM step (η = 0, diffusers' `DDIMScheduler.step`): the clean estimate
+/// x̂0 = (x_t − √(1−ᾱ_t) ε)/√ᾱ_t and x_prev = √ᾱ_prev x̂0 + √(1−ᾱ_prev) ε; `prev = None`
+/// returns x̂0 itself as the next sample. Returns (x_prev, x̂0).
+pub fn ddim_step(
+    schedule: &NoiseSchedule,
+    x: &Tensor,
+    eps: &Tensor,
+    t: usize,
+    prev: Option<usize>,
+) -> CResult<(Tensor, Tensor)> {
+    let a = schedule.alpha_bar(t);
+    let x0 = ((x - (eps * (1.0 - a).sqrt())?)? / a.sqrt())?;
+    let next = match prev {
+        Some(tn) => {
+            let an = schedule.alpha_bar(tn);
+            ((&x0 * an.sqrt())? + (eps * (1.0 - an).sqrt())?)?
+        }
+        None => x0.clone(),
+    };
+    Ok((next, x0))
+}
+
 /// Deterministic DDIM (η = 0) from `x_t` at `t0` to the clean latent estimate, with
 /// classifier-free guidance `scale` over `predict`'s (unconditional, conditional) outputs.
 pub fn ddim_to_x0(
@@ -77,16 +100,10 @@ pub fn ddim_to_x0(
     for (i, &t) in ts.iter().enumerate() {
         let (u, c) = predict(&x, t)?;
         let eps = classifier_free(&schedule.epsilon(&u, &x, t)?, &schedule.epsilon(&c, &x, t)?, scale)?;
-        let a = schedule.alpha_bar(t);
-        x0 = ((&x - (&eps * (1.0 - a).sqrt())?)? / a.sqrt())?;
         // The next timestep (0 after the last: the clean estimate itself).
-        x = match ts.get(i + 1) {
-            Some(&tn) => {
-                let an = schedule.alpha_bar(tn);
-                ((&x0 * an.sqrt())? + (&eps * (1.0 - an).sqrt())?)?
-            }
-            None => x0.clone(),
-        };
+        let (next, clean) = ddim_step(schedule, &x, &eps, t, ts.get(i + 1).copied())?;
+        x0 = clean;
+        x = next;
     }
     Ok(x0.detach())
 }
@@ -102,39 +119,57 @@ pub struct TargetRequest<'a> {
     pub step: usize,
 }
 
-/// Targets per refresh block (the view of a block is fixed, so this is "per view").
+/// MSDS targets, one per key: a view index of a fixed camera set (StrandHead's fine stage:
+/// each of its views keeps its edited image until a refresh step), or a refresh block of
+/// randomly drawn views (only the current block's target is kept).
 pub struct TargetCache {
     refresh_every: usize,
-    current: Option<(usize, ImageBatch)>,
+    targets: std::collections::BTreeMap<usize, ImageBatch>,
     /// How many targets were made.
     pub made: usize,
 }
 
 impl TargetCache {
     pub fn new(refresh_every: usize) -> Self {
-        Self { refresh_every, current: None, made: 0 }
+        Self { refresh_every, targets: Default::default(), made: 0 }
     }
 
-    /// The target of `block`, made by `make` on the block's first request.
+    /// The target of `key`, made by `make` when there is none yet or `refresh` is set;
+    /// `keep_others = false` drops every other key's target (the per-block mode).
     pub fn get_or_make(
         &mut self,
-        block: usize,
+        key: usize,
+        refresh: bool,
+        keep_others: bool,
         make: impl FnOnce() -> Result<ImageBatch, GuideError>,
     ) -> Result<ImageBatch, GuideError> {
-        if let Some((b, t)) = &self.current {
-            if *b == block {
+        if !keep_others {
+            self.targets.retain(|k, _| *k == key);
+        }
+        if !refresh {
+            if let Some(t) = self.targets.get(&key) {
                 return Ok(t.clone());
             }
         }
         let t = make()?;
         self.made += 1;
-        self.current = Some((block, t.clone()));
+        self.targets.insert(key, t.clone());
         Ok(t)
     }
 
     /// Steps a target lives.
     pub fn refresh_every(&self) -> usize {
         self.refresh_every
+    }
+
+    /// How many targets are held.
+    pub fn len(&self) -> usize {
+        self.targets.len()
+    }
+
+    /// Whether no target is held.
+    pub fn is_empty(&self) -> bool {
+        self.targets.is_empty()
     }
 }
 
@@ -292,9 +327,15 @@ mod tests {
     fn cache_keeps_a_target_per_block() {
         let mut c = TargetCache::new(10);
         let img = |v: f32| ImageBatch::single(1, 1, vec![v; 3]).unwrap();
-        assert_eq!(c.get_or_make(0, || Ok(img(0.1))).unwrap(), img(0.1));
-        assert_eq!(c.get_or_make(0, || Ok(img(0.9))).unwrap(), img(0.1));
-        assert_eq!(c.get_or_make(1, || Ok(img(0.5))).unwrap(), img(0.5));
-        assert_eq!(c.made, 2);
+        // Per block: only the current block's target is kept.
+        assert_eq!(c.get_or_make(0, false, false, || Ok(img(0.1))).unwrap(), img(0.1));
+        assert_eq!(c.get_or_make(0, false, false, || Ok(img(0.9))).unwrap(), img(0.1));
+        assert_eq!(c.get_or_make(1, false, false, || Ok(img(0.5))).unwrap(), img(0.5));
+        assert_eq!((c.made, c.len()), (2, 1));
+        // Per view of a fixed set: every view keeps its own until a refresh.
+        assert_eq!(c.get_or_make(7, false, true, || Ok(img(0.3))).unwrap(), img(0.3));
+        assert_eq!(c.get_or_make(1, false, true, || Ok(img(0.8))).unwrap(), img(0.5));
+        assert_eq!(c.get_or_make(7, true, true, || Ok(img(0.6))).unwrap(), img(0.6));
+        assert_eq!((c.made, c.len()), (4, 2));
     }
 }

@@ -130,6 +130,11 @@ impl TimestepRange {
         Self { min_frac: 0.02, max_frac_start: 0.8, max_frac_end: 0.8, anneal_fraction: 1.0 }
     }
 
+    /// The coarse texture stage (StrandHead's strand-texture-coarse): t ∈ [0.02, 0.98]·T.
+    pub fn texture() -> Self {
+        Self { min_frac: 0.02, max_frac_start: 0.98, max_frac_end: 0.98, anneal_fraction: 1.0 }
+    }
+
     /// Checks 0 ≤ min < max ≤ 1 at both ends.
     pub fn validate(&self) -> Result<(), GuideError> {
         let ok = |m: f64| (0.0..=1.0).contains(&self.min_frac) && m <= 1.0 && self.min_frac < m;

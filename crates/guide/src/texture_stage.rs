@@ -45,6 +45,23 @@ pub fn srgb_encode_derivative(c: f32) -> f32 {
     }
 }
 
+/// The fixed camera set of the MSDS (fine) stage: StrandHead's strand-texture-fine runs over
+/// 120 views at distance 3, fovy 45°, elevation 5°; `views = 0` draws a view from the
+/// texture sampler per refresh block instead.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MsdsCameras {
+    pub views: usize,
+    pub distance: f32,
+    pub fovy_deg: f32,
+    pub elevation_deg: f32,
+}
+
+impl Default for MsdsCameras {
+    fn default() -> Self {
+        Self { views: 120, distance: 3.0, fovy_deg: 45.0, elevation_deg: 5.0 }
+    }
+}
+
 /// Settings of [`HairTextureStage`].
 #[derive(Clone, Debug)]
 pub struct TextureStageOptions {
@@ -59,6 +76,8 @@ pub struct TextureStageOptions {
     pub sampler: HeadCameraSampler,
     /// Linear albedo of the (fixed) head.
     pub head_albedo: [f32; 3],
+    /// Background colour of the colour pass (StrandHead's texture stages: white).
+    pub background: [f32; 3],
     pub field: TextureFieldConfig,
     /// Adam learning rate of the field.
     pub learning_rate: f64,
@@ -66,6 +85,8 @@ pub struct TextureStageOptions {
     pub coarse_steps: usize,
     pub fine_steps: usize,
     pub msds: crate::msds::MsdsOptions,
+    /// The fine stage's fixed camera set.
+    pub msds_cameras: MsdsCameras,
     /// Seed of the camera draws.
     pub seed: u64,
 }
@@ -80,11 +101,13 @@ impl TextureStageOptions {
             render_size: None,
             sampler: HeadCameraSampler::texture(),
             head_albedo: [0.45, 0.3, 0.25],
+            background: [1.0, 1.0, 1.0],
             field: TextureFieldConfig::default(),
             learning_rate: 1e-2,
             coarse_steps: 2000,
             fine_steps: 5000,
             msds: crate::msds::MsdsOptions::default(),
+            msds_cameras: MsdsCameras::default(),
             seed: 0,
         }
     }
@@ -93,7 +116,7 @@ impl TextureStageOptions {
 /// One rendered colour pass and what its backward needs.
 pub struct ColourPass {
     pub view: HeadView,
-    /// sRGB colour image (what the diffusion model sees), black background.
+    /// sRGB colour image (what the diffusion model sees) on the options' background.
     pub colour: ImageBatch,
     /// The normal map of the same view, (n + 1)/2 (the ControlNet's condition).
     pub normal: ImageBatch,
@@ -270,7 +293,14 @@ impl HairTextureStage {
         let camera = self.norm.camera_to_world(&view.camera);
         let frame = Frame::new(&camera, &self.positions, &self.faces, size, size, RasterOptions::default())?;
         let attr = self.vertex_colours(colours);
-        let interpolated = interpolate(&attr, 3, &self.faces, &frame.raster)?;
+        let mut interpolated = interpolate(&attr, 3, &self.faces, &frame.raster)?;
+        // The background is filled before antialiasing, so silhouettes blend into it; it is
+        // constant, so its pixels carry no gradient.
+        for (px, &tri) in interpolated.chunks_exact_mut(3).zip(&frame.raster.tri) {
+            if tri == 0 {
+                px.copy_from_slice(&self.opts.background);
+            }
+        }
         let aa = antialias(&interpolated, 3, &frame.raster, &frame.clip, &self.faces, &self.topo)?;
         let srgb: Vec<f32> = aa.color.iter().map(|&c| srgb_encode(c)).collect();
         let nm = normal_map(&frame, &self.normals, &self.faces, &self.topo)?;
@@ -376,16 +406,45 @@ impl HairTextureStage {
         self.apply(&pass, &out.grad, out.loss, out.timestep)
     }
 
-    /// One MSDS step (fine texture): the view of `step` keeps its target image for
-    /// `refresh_every` steps (the target is the guidance's multi-step denoising of the
-    /// current render), and the field follows L1 + perceptual towards it.
+    /// The fixed MSDS camera set: `msds_views` azimuths evenly spaced over 360°, at the
+    /// options' elevation, distance and field of view (empty when `msds_views` is 0).
+    pub fn msds_cameras(&self) -> Vec<HeadView> {
+        (0..self.opts.msds_cameras.views).map(|i| self.msds_camera(i)).collect()
+    }
+
+    fn msds_camera(&self, i: usize) -> HeadView {
+        let c = &self.opts.msds_cameras;
+        let az = -180.0 + 360.0 * i as f32 / c.views.max(1) as f32;
+        self.opts.sampler.view_at(az, c.elevation_deg, c.distance, c.fovy_deg)
+    }
+
+    /// The MSDS view of `step` and its cache key: a seeded draw from the fixed camera set, or
+    /// (no fixed set) the sampler's view of the step's refresh block.
+    pub fn msds_view_of_step(&self, step: usize) -> (HeadView, usize) {
+        let n = self.opts.msds_cameras.views;
+        if n == 0 {
+            let block = step / self.opts.msds.refresh_every.max(1);
+            return (self.view_of_step(block), block);
+        }
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
+            self.opts.seed ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0x4D53_4453,
+        );
+        let i = rng.gen_range(0..n);
+        (self.msds_camera(i), i)
+    }
+
+    /// One MSDS step (fine texture): the step's view (from the fixed camera set) keeps its
+    /// target image, the guidance's multi-step denoising of the render, until a step that is
+    /// a multiple of `refresh_every` visits it again; the field follows L1 + perceptual
+    /// towards it.
     pub fn msds_step(&mut self, step: usize, loss: &crate::msds::MsdsLoss) -> Result<TextureStepReport, GuideError> {
-        // The view is constant within a refresh block, so "every 10 steps per view" holds.
-        let block = step / self.opts.msds.refresh_every.max(1);
-        let view = self.view_of_step(block);
+        let (view, key) = self.msds_view_of_step(step);
+        let fixed = self.opts.msds_cameras.views > 0;
+        let refresh = fixed && step.is_multiple_of(self.opts.msds.refresh_every.max(1));
         let pass = self.render(&view)?;
         let (guidance, prompt, msds) = (&mut self.guidance, &self.prompt, &self.opts.msds);
-        let target = self.msds_cache.get_or_make(block, || {
+        let target = self.msds_cache.get_or_make(key, refresh, fixed, || {
             let req = crate::msds::TargetRequest {
                 image: &pass.colour,
                 control: &pass.normal,

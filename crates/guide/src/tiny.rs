@@ -50,7 +50,7 @@ fn unet_config(controlnet: bool) -> serde_json::Value {
         "layers_per_block": 1,
         "attention_head_dim": 2,
         "cross_attention_dim": 32,
-        "norm_num_groups": 8,
+        "norm_num_groups": 32,
         "norm_eps": 1e-5,
         "flip_sin_to_cos": true,
         "freq_shift": 0,

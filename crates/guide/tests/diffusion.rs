@@ -258,7 +258,7 @@ fn fp16_weights_load_and_agree_with_fp32() {
         images: &img,
         kind: PassKind::Normal,
         control: None,
-        view: ViewWord::Side,
+        view: ViewWord::LeftSide,
         prompt: "a man",
         step: 0,
         steps: 1,

@@ -219,7 +219,9 @@ fn msds_moves_the_render_toward_the_target() {
         .map(|i| if (i / 10) % 2 == 0 { [0.45, 0.2, 0.08] } else { [0.1, 0.06, 0.03] })
         .collect();
     let clean = probe.render_colours(&view, &want).unwrap().colour;
-    let opts = TextureStageOptions { learning_rate: 2e-2, ..stage_opts(size) };
+    // Views drawn from the (degenerate, fixed) sampler per refresh block, not the fixed set.
+    let cams = strandhead_guide::MsdsCameras { views: 0, ..Default::default() };
+    let opts = TextureStageOptions { learning_rate: 2e-2, msds_cameras: cams, ..stage_opts(size) };
     let mut stage = HairTextureStage::new(
         Box::new(ExactDenoiser { clean: clean.clone(), size }),
         "",

@@ -132,33 +132,43 @@ pub struct CameraJson {
     pub projection: [[f32; 4]; 4],
 }
 
-/// The view word appended to prompts (HumanNorm): by azimuth, 45° thresholds.
+/// The view word appended to prompts (HumanNorm/StrandHead): by azimuth, 45° thresholds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "snake_case")]
 pub enum ViewWord {
     Front,
-    Side,
+    /// The camera sees the avatar's left side (azimuth in [45°, 135°], toward +x).
+    LeftSide,
+    /// The camera sees the avatar's right side (azimuth in [−135°, −45°]).
+    RightSide,
     Back,
 }
 
 impl ViewWord {
-    /// |azimuth| < 45° → front, > 135° → back, otherwise side. Azimuth 0 faces the face (+z).
+    /// |azimuth| < 45° → front, > 135° → back, otherwise the left side (positive azimuth,
+    /// the camera toward the avatar's left, +x) or the right side (threestudio's thresholds,
+    /// as in StrandHead's prompt processor). Azimuth 0 faces the face (+z).
     pub fn from_azimuth_deg(az: f32) -> Self {
-        let a = wrap_deg(az).abs();
+        let w = wrap_deg(az);
+        let a = w.abs();
         if a < 45.0 {
             ViewWord::Front
         } else if a > 135.0 {
             ViewWord::Back
+        } else if w > 0.0 {
+            ViewWord::LeftSide
         } else {
-            ViewWord::Side
+            ViewWord::RightSide
         }
     }
 
-    /// The prompt suffix, e.g. `", front view"`.
+    /// The prompt suffix, e.g. `", front view"` (StrandHead's words: "front view",
+    /// "left side view", "right side view", "back view").
     pub fn suffix(self) -> &'static str {
         match self {
             ViewWord::Front => ", front view",
-            ViewWord::Side => ", side view",
+            ViewWord::LeftSide => ", left side view",
+            ViewWord::RightSide => ", right side view",
             ViewWord::Back => ", back view",
         }
     }
@@ -243,9 +253,9 @@ impl HeadCameraSampler {
         Self::default()
     }
 
-    /// The texture-stage sampler: elevation up to 45°.
+    /// The texture-stage sampler (StrandHead strand-texture-coarse): distance 3, elevation up to 45°.
     pub fn texture() -> Self {
-        Self { elevation_deg: (-5.0, 45.0), ..Self::default() }
+        Self { distance: (3.0, 3.0), elevation_deg: (-5.0, 45.0), ..Self::default() }
     }
 
     /// Draws one view.
@@ -287,11 +297,13 @@ mod tests {
     fn view_words_follow_45_degree_thresholds() {
         assert_eq!(ViewWord::from_azimuth_deg(0.0), ViewWord::Front);
         assert_eq!(ViewWord::from_azimuth_deg(44.9), ViewWord::Front);
-        assert_eq!(ViewWord::from_azimuth_deg(-46.0), ViewWord::Side);
-        assert_eq!(ViewWord::from_azimuth_deg(134.0), ViewWord::Side);
+        assert_eq!(ViewWord::from_azimuth_deg(-46.0), ViewWord::RightSide);
+        assert_eq!(ViewWord::from_azimuth_deg(134.0), ViewWord::LeftSide);
+        assert_eq!(ViewWord::from_azimuth_deg(90.0).suffix(), ", left side view");
+        assert_eq!(ViewWord::from_azimuth_deg(-90.0).suffix(), ", right side view");
         assert_eq!(ViewWord::from_azimuth_deg(-170.0), ViewWord::Back);
         assert_eq!(ViewWord::from_azimuth_deg(200.0), ViewWord::Back);
-        assert_eq!(ViewWord::from_azimuth_deg(300.0), ViewWord::Side);
+        assert_eq!(ViewWord::from_azimuth_deg(300.0), ViewWord::RightSide);
     }
 
     #[test]
