@@ -340,13 +340,16 @@ fn broken_folders_fail_with_errors_naming_file_and_tensor() {
     rewrite_tensors(&f, |t| {
         t.insert("text_model.final_layer_norm.weight".into(), Tensor::zeros(32, DType::I64, &Device::Cpu).unwrap());
     });
-    match load_err(&dir) {
-        GuideError::Tensor { path, tensor, .. } => {
-            assert!(path.ends_with("text_encoder/model.safetensors"));
-            assert_eq!(tensor, "text_model.final_layer_norm.weight");
-        }
-        other => panic!("expected a tensor error, got {other}"),
-    }
+    // A non-float tensor the model needs is refused when the model asks for it (unused
+    // non-float tensors such as an int64 `position_ids` are skipped): the error names the
+    // file, the tensor and the dtype problem.
+    let e = load_err(&dir).to_string();
+    assert!(
+        e.contains("text_encoder/model.safetensors")
+            && e.contains("final_layer_norm.weight")
+            && e.contains("not a float type"),
+        "{e}"
+    );
 
     // Malformed config (a key of the wrong type) and missing tokenizer file.
     let (_d, dir) = broken_copy();
