@@ -252,7 +252,6 @@ impl Head {
                 neck_centre,
                 neck_cap_start,
                 scalp_mask: Some(scalp),
-                uv: None,
                 spec: opts.spec.clone(),
                 target_weights: Vec::new(),
             },

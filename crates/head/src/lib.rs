@@ -23,9 +23,7 @@
 
 pub mod assets;
 mod blend;
-mod cut;
 mod error;
-pub mod eyes;
 pub mod face_volume;
 pub mod flame;
 pub mod mhdata;
@@ -33,7 +31,6 @@ pub mod npz;
 pub mod regions;
 pub mod scalp;
 pub mod sdf_grid;
-pub mod skin;
 mod topo;
 
 pub use assets::Assets;
@@ -42,25 +39,18 @@ pub use error::HeadError;
 pub use flame::FlameOptions;
 pub use regions::{Landmarks, Region};
 pub use scalp::{Scalp, ScalpPoint};
-pub use skin::SkinTexture;
 pub use strandhead_geom::sdf::{MeshSdf, SdfGrid};
 
 use glam::Vec3;
 use rayon::prelude::*;
-use std::collections::BTreeMap;
 use std::sync::Arc;
 use strandhead_geom::TriMesh;
 use strandhead_spec::head_words::HeadSpec;
 
-/// Base-mesh height (decimetres) of the plane that cuts the neck: just above MakeHuman's
-/// neck joint (5.89 dm), where the neck is still a column (base mesh: 33 cm around, 10.5 cm
-/// wide; 3 cm lower the trapezius widens it to 15 cm). The plane follows the morph (it moves with the mean displacement of the base vertices at
-/// this height), so every head keeps the same length of neck.
-pub const NECK_CUT_DM: f32 = 5.98;
-/// Faces reaching above this base-mesh height (dm) are clipped against the cut plane; the
-/// margin below [`NECK_CUT_DM`] covers how far a morph moves the plane relative to the
-/// base.
-const CLIP_FROM_DM: f32 = 5.5;
+/// Base-mesh height (decimetres, before lifting) below which the body is cut off: a
+/// little above the base of the neck (MakeHuman's neck joint is at 5.89 dm), so the
+/// head keeps a neck for long hair to rest against.
+pub const NECK_CUT_DM: f32 = 5.95;
 /// Nodes along the longest axis of the head SDF grid.
 pub const SDF_RESOLUTION: usize = 128;
 /// Nodes along the longest axis of the face-volume SDF grid (its box is smaller: 1.75 mm
@@ -71,30 +61,13 @@ pub const SDF_MARGIN: f32 = 0.05;
 /// How far in front of the face's most forward point the face volume reaches (m).
 pub const FACE_VOLUME_DEPTH: f32 = 0.06;
 
-/// Texture coordinates of the head mesh in MakeHuman's UV layout (the layout of the MPFB
-/// masks and of the skin texture; the head's islands are spread over the whole square,
-/// about a third of the body's UV area).
-#[derive(Clone, Debug, PartialEq)]
-pub struct HeadUv {
-    /// Texture coordinates, 0..1, v up.
-    pub uvs: Vec<glam::Vec2>,
-    /// Per head-mesh face (parallel to `mesh.faces`, cap included), the index into `uvs`
-    /// of each corner. The neck cap's corners share one coordinate (it is not textured).
-    pub faces: Vec<[u32; 3]>,
-}
-
 /// A built head: geometry, regions, chart and SDFs.
 #[derive(Clone, Debug)]
 pub struct Head {
     /// Closed, consistently wound head + neck (neck capped), metres.
     pub mesh: TriMesh,
-    /// Eyeballs (left, right), separate parts: spheres fitted to the eye helpers, in polar
-    /// rings about the gaze so the iris and pupil are round (see [`eyes`]).
+    /// Eyeballs (left, right), separate parts.
     pub eyes: Vec<TriMesh>,
-    /// sRGB albedo per vertex of each of [`eyes`](Self::eyes): sclera, iris, pupil.
-    pub eye_albedo: Vec<Vec<[f32; 3]>>,
-    /// The iris colour name used (the prompt's, or the default for the attributes).
-    pub eye_color: String,
     pub scalp: Scalp,
     /// Negative inside the face volume (face region extruded forward).
     pub face_sdf: SdfGrid,
@@ -117,91 +90,42 @@ pub struct Head {
     pub target_weights: Vec<(String, f32)>,
     /// Index of the first neck-cap triangle in `mesh.faces` (the cap runs to the end).
     pub neck_cap_start: usize,
-    /// MakeHuman's texture coordinates, `None` for head models without them.
-    pub uv: Option<HeadUv>,
 }
 
-/// The part of the base mesh that is the same for every head: which faces may make the
-/// head, how quads are split, where the ears and eyes are.
+/// The part of the base mesh that is the same for every head: which faces make the head,
+/// how quads are split, where the ears and eyes are.
 struct Topology {
-    /// Body triangles reaching above [`CLIP_FROM_DM`], in base-mesh indices: the cut plane
-    /// clips them.
+    /// Base-mesh vertex index of every head vertex (ascending).
+    head_vertices: Vec<u32>,
+    /// Head triangles in head-vertex indices (without the cap).
     triangles: Vec<[u32; 3]>,
-    /// The `vt` indices of each of `triangles`' corners (empty without texture
-    /// coordinates).
-    triangle_uvs: Vec<[u32; 3]>,
     /// Base-mesh vertex indices of the left and right eyeballs, and their triangles in
     /// those local indices.
     eyes: [(Vec<u32>, Vec<[u32; 3]>); 2],
-    /// Base-mesh indices of the left and right ear vertices (sorted).
+    /// Head-vertex indices of the left and right ear.
     ears: [Vec<u32>; 2],
     /// Base-mesh vertices whose minimum y defines the floor (the soles).
     soles: Vec<u32>,
-    /// Base-mesh body vertices within 0.1 dm of [`NECK_CUT_DM`]: their mean displacement
-    /// moves the cut plane with the morph.
-    cut_ring: Vec<u32>,
-}
-
-/// Corner triples that split a polygon into triangles: quads along the shorter diagonal of
-/// the *base* mesh (so every head shares one triangulation), others as a fan.
-fn split_corners(f: &[u32], base: &[Vec3]) -> Vec<[usize; 3]> {
-    if f.len() == 4 {
-        let d02 = base[f[0] as usize].distance_squared(base[f[2] as usize]);
-        let d13 = base[f[1] as usize].distance_squared(base[f[3] as usize]);
-        if d02 <= d13 {
-            vec![[0, 1, 2], [0, 2, 3]]
-        } else {
-            vec![[0, 1, 3], [1, 2, 3]]
-        }
-    } else {
-        (1..f.len() - 1).map(|k| [0, k, k + 1]).collect()
-    }
 }
 
 fn split_quad(f: &[u32], base: &[Vec3], out: &mut Vec<[u32; 3]>) {
-    out.extend(split_corners(f, base).iter().map(|c| c.map(|k| f[k])));
-}
-
-/// MakeHuman's texture coordinates for the clipped head: per kept triangle (`keep`
-/// indexes `clipped.faces`) the `vt` of each corner, with new coordinates interpolated on
-/// the cut edges. `None` when the base mesh has no texture coordinates.
-fn clipped_uvs(clipped: &cut::Clipped, keep: &[usize], topo: &Topology, base: &mhdata::BaseMesh) -> Option<HeadUv> {
-    if topo.triangle_uvs.len() != topo.triangles.len() || base.uvs.is_empty() {
-        return None;
-    }
-    let mut uvs = base.uvs.clone();
-    let mut made: BTreeMap<(u32, u32, u32), u32> = BTreeMap::new();
-    let mut faces = Vec::with_capacity(keep.len());
-    for &k in keep {
-        let fi = clipped.source[k] as usize;
-        let (src, src_uv) = (topo.triangles[fi], topo.triangle_uvs[fi]);
-        let corner_uv = |v: u32| src.iter().position(|&s| s == v).map(|c| src_uv[c]);
-        let mut f = [0u32; 3];
-        for (c, &v) in clipped.faces[k].iter().enumerate() {
-            f[c] = if v < clipped.first_new {
-                corner_uv(v)?
-            } else {
-                let (a, b, t) = clipped.splits[(v - clipped.first_new) as usize];
-                let (ua, ub) = (corner_uv(a)?, corner_uv(b)?);
-                *made.entry((ua, ub, t.to_bits())).or_insert_with(|| {
-                    uvs.push(uvs[ua as usize].lerp(uvs[ub as usize], t));
-                    (uvs.len() - 1) as u32
-                })
-            };
+    if f.len() == 4 {
+        // Split along the shorter diagonal of the *base* mesh, so every head shares one
+        // triangulation.
+        let d02 = base[f[0] as usize].distance_squared(base[f[2] as usize]);
+        let d13 = base[f[1] as usize].distance_squared(base[f[3] as usize]);
+        if d02 <= d13 {
+            out.push([f[0], f[1], f[2]]);
+            out.push([f[0], f[2], f[3]]);
+        } else {
+            out.push([f[0], f[1], f[3]]);
+            out.push([f[1], f[2], f[3]]);
         }
-        faces.push(f);
+    } else {
+        for k in 1..f.len() - 1 {
+            out.push([f[0], f[k], f[k + 1]]);
+        }
     }
-    let (used, faces) = compact(&faces);
-    Some(HeadUv { uvs: used.iter().map(|&i| uvs[i as usize]).collect(), faces })
-}
-
-/// Indices of the triangles in the edge-connected component of `tris` with the most
-/// triangles (the first such on a tie).
-fn largest_component(tris: &[[u32; 3]]) -> Vec<usize> {
-    let nb = topo::face_neighbours(tris);
-    let (comp, sizes) = topo::components(&nb, &vec![true; tris.len()]);
-    let Some(big) = (0..sizes.len()).max_by_key(|&i| (sizes[i], usize::MAX - i)) else { return Vec::new() };
-    (0..tris.len()).filter(|&t| comp[t] == big as u32).collect()
 }
 
 fn compact(tris: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>) {
@@ -215,23 +139,16 @@ fn compact(tris: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>) {
 
 fn topology(assets: &Assets, base: &mhdata::BaseMesh) -> Result<Topology, HeadError> {
     let bp = &base.positions;
-    let mut triangles = Vec::new();
-    let mut triangle_uvs = Vec::new();
-    let body = base.groups.iter().position(|g| g == "body");
-    for (fi, f) in base.faces.iter().enumerate() {
-        if Some(base.face_group[fi] as usize) != body || !f.iter().any(|&v| bp[v as usize].y > CLIP_FROM_DM) {
-            continue;
-        }
-        for c in split_corners(f, bp) {
-            triangles.push(c.map(|k| f[k]));
-            if let Some(uv) = base.face_uvs.get(fi) {
-                triangle_uvs.push(c.map(|k| uv[k]));
-            }
+    let mut head_tris = Vec::new();
+    for f in base.group_faces("body") {
+        if f.iter().all(|&v| bp[v as usize].y > NECK_CUT_DM) {
+            split_quad(f, bp, &mut head_tris);
         }
     }
-    if triangles.is_empty() {
+    if head_tris.is_empty() {
         return Err(HeadError::Mesh("no body faces above the neck cut in base.obj".into()));
     }
+    let (head_vertices, triangles) = compact(&head_tris);
     let eye = |name: &str| -> Result<(Vec<u32>, Vec<[u32; 3]>), HeadError> {
         let mut t = Vec::new();
         for f in base.group_faces(name) {
@@ -254,8 +171,7 @@ fn topology(assets: &Assets, base: &mhdata::BaseMesh) -> Result<Topology, HeadEr
             // The translation target moves the ear rigidly and fades out over the side
             // of the head: the ear proper is where it moves at least 60 % of its most.
             .filter(|(_, d)| d.length() > 0.6 * max)
-            .filter(|(&i, _)| bp[i as usize].y > NECK_CUT_DM)
-            .map(|(&i, _)| i)
+            .filter_map(|(&i, _)| head_vertices.binary_search(&i).ok().map(|k| k as u32))
             .collect();
         v.sort_unstable();
         v.dedup();
@@ -268,13 +184,9 @@ fn topology(assets: &Assets, base: &mhdata::BaseMesh) -> Result<Topology, HeadEr
     let mut body: Vec<u32> = base.group_faces("body").iter().flat_map(|f| f.iter().copied()).collect();
     body.sort_unstable();
     body.dedup();
-    let cut_ring: Vec<u32> = body.iter().copied().filter(|&v| (bp[v as usize].y - NECK_CUT_DM).abs() < 0.1).collect();
-    if cut_ring.is_empty() {
-        return Err(HeadError::Mesh(format!("base.obj has no body vertices near the neck cut ({NECK_CUT_DM} dm)")));
-    }
     body.sort_by(|&a, &b| bp[a as usize].y.total_cmp(&bp[b as usize].y).then(a.cmp(&b)));
     body.truncate(200);
-    Ok(Topology { triangles, triangle_uvs, eyes, ears, soles: body, cut_ring })
+    Ok(Topology { head_vertices, triangles, eyes, ears, soles: body })
 }
 
 /// Skin colour (sRGB) from ethnicity weights and a tone shift, blended in linear light.
@@ -390,19 +302,8 @@ impl Head {
         let floor = topo.soles.iter().map(|&v| pos[v as usize].y).fold(f32::INFINITY, f32::min) * 0.1;
         let to_m = |p: Vec3| Vec3::new(p.x * 0.1, p.y * 0.1 - floor, p.z * 0.1);
 
-        // The cut plane, moved with the morph at its height.
-        let shift = topo.cut_ring.iter().map(|&v| pos[v as usize].y - base.positions[v as usize].y).sum::<f32>()
-            / topo.cut_ring.len() as f32;
-        let cut_y = (NECK_CUT_DM + shift) * 0.1 - floor;
-        let mut all: Vec<Vec3> = pos.iter().map(|&p| to_m(p)).collect();
-        let clipped = cut::clip_above(&mut all, &topo.triangles, cut_y);
-        // Keep the component with the face (the largest), in case the plane also grazes
-        // a shoulder.
-        let keep = largest_component(&clipped.faces);
-        let kept: Vec<[u32; 3]> = keep.iter().map(|&k| clipped.faces[k]).collect();
-        let (head_vertices, mut faces) = compact(&kept);
-        let mut uv = clipped_uvs(&clipped, &keep, &topo, &base);
-        let mut positions: Vec<Vec3> = head_vertices.iter().map(|&v| all[v as usize]).collect();
+        let mut positions: Vec<Vec3> = topo.head_vertices.iter().map(|&v| to_m(pos[v as usize])).collect();
+        let mut faces = topo.triangles.clone();
         let loops =
             topo::boundary_loops(&faces).ok_or_else(|| HeadError::Mesh("head cut has a pinched boundary".into()))?;
         if loops.len() != 1 {
@@ -417,21 +318,7 @@ impl Head {
             let (a, b) = (lp[k], lp[(k + 1) % lp.len()]);
             // Boundary edge a → b belongs to a face; the cap traverses it b → a.
             faces.push([b, a, c]);
-            let [pa, pb] = [a, b].map(|v| positions[v as usize]);
-            if (pa - pb).cross(centre - pb).y >= 0.0 {
-                return Err(HeadError::Mesh("the neck opening is not star-shaped about its centre".into()));
-            }
         }
-        if let Some(uv) = &mut uv {
-            // The cap is not textured: its corners share one UV of the neck's edge.
-            let at = faces.iter().position(|f| f.contains(&lp[0])).unwrap_or(0);
-            let corner = faces[at].iter().position(|&v| v == lp[0]).unwrap_or(0);
-            let u = uv.faces[at][corner];
-            uv.faces.resize(faces.len(), [u; 3]);
-        }
-        let ears = topo.ears.clone().map(|side| {
-            side.iter().filter_map(|v| head_vertices.binary_search(v).ok().map(|k| k as u32)).collect::<Vec<u32>>()
-        });
         let mesh = TriMesh::new(positions, faces);
         let eyes: Vec<TriMesh> = topo
             .eyes
@@ -443,11 +330,10 @@ impl Head {
             Parts {
                 mesh,
                 eyes,
-                ears,
+                ears: topo.ears.clone(),
                 neck_centre: c,
                 neck_cap_start,
                 scalp_mask: None,
-                uv,
                 spec: spec.clone(),
                 target_weights: weights,
             },
@@ -470,16 +356,6 @@ impl Head {
     /// Eyeball centres (left, right).
     pub fn eye_centers(&self) -> [Vec3; 2] {
         [self.landmarks.eye_left, self.landmarks.eye_right]
-    }
-
-    /// Centre and radius of the sphere of eyeball `k` (0 left, 1 right): the eyes are
-    /// spheres about +z with the cornea bulging in front ([`eyes`]), so the radius is half
-    /// the extent across and the centre one radius in front of the back.
-    pub fn eyeball(&self, k: usize) -> Option<(Vec3, f32)> {
-        let (lo, hi) = self.eyes.get(k)?.bounds()?;
-        let r = 0.25 * ((hi.x - lo.x) + (hi.y - lo.y));
-        let mid = 0.5 * (lo + hi);
-        Some((Vec3::new(mid.x, mid.y, lo.z + r), r))
     }
 
     /// Head-mesh faces whose three vertices are in `region`.
@@ -513,8 +389,6 @@ struct Parts {
     neck_cap_start: usize,
     /// Per head vertex: where hair grows, when the model says so itself.
     scalp_mask: Option<Vec<bool>>,
-    /// Texture coordinates, when the model has them.
-    uv: Option<HeadUv>,
     spec: HeadSpec,
     target_weights: Vec<(String, f32)>,
 }
@@ -522,8 +396,7 @@ struct Parts {
 /// Regions, scalp chart, face volume and SDFs of a closed head: the part every head model
 /// shares.
 fn assemble(parts: Parts, opts: &BuildOptions, lap: &dyn Fn(&str)) -> Result<Head, HeadError> {
-    let Parts { mesh, eyes, ears, neck_centre: c, neck_cap_start, scalp_mask, uv, spec, target_weights: weights } =
-        parts;
+    let Parts { mesh, eyes, ears, neck_centre: c, neck_cap_start, scalp_mask, spec, target_weights: weights } = parts;
     if !mesh.is_closed_consistent() {
         return Err(HeadError::Mesh("head surface is not closed and consistently wound".into()));
     }
@@ -532,15 +405,8 @@ fn assemble(parts: Parts, opts: &BuildOptions, lap: &dyn Fn(&str)) -> Result<Hea
     }
     let normals = mesh.vertex_normals();
     let centroid = |m: &TriMesh| m.positions.iter().sum::<Vec3>() / m.positions.len() as f32;
-    if eyes.len() != 2 {
-        return Err(HeadError::Mesh(format!("expected two eyeballs, found {}", eyes.len())));
-    }
     let lm = regions::landmarks(&mesh.positions, centroid(&eyes[0]), centroid(&eyes[1]), &ears[0], &ears[1])
         .ok_or_else(|| HeadError::Mesh("could not find the chin or ears".into()))?;
-    let (built_eyes, eye_color) =
-        crate::eyes::build_eyes(&eyes, &spec).ok_or_else(|| HeadError::Mesh("an eyeball has no extent".into()))?;
-    let eye_albedo = built_eyes.iter().map(|e| e.albedo.clone()).collect();
-    let eyes: Vec<TriMesh> = built_eyes.into_iter().map(|e| e.mesh).collect();
     let mut is_ear = vec![false; mesh.positions.len()];
     for &v in ears.iter().flatten() {
         is_ear[v as usize] = true;
@@ -605,8 +471,6 @@ fn assemble(parts: Parts, opts: &BuildOptions, lap: &dyn Fn(&str)) -> Result<Hea
     Ok(Head {
         mesh,
         eyes,
-        eye_albedo,
-        eye_color,
         scalp,
         face_sdf,
         sdf,
@@ -619,6 +483,5 @@ fn assemble(parts: Parts, opts: &BuildOptions, lap: &dyn Fn(&str)) -> Result<Hea
         spec,
         target_weights: weights,
         neck_cap_start,
-        uv,
     })
 }

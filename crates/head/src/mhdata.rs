@@ -24,11 +24,6 @@ pub struct BaseMesh {
     /// Index into `groups` per face.
     pub face_group: Vec<u16>,
     pub groups: Vec<String>,
-    /// Texture coordinates (`vt`), MakeHuman's UV layout (0..1, v up).
-    pub uvs: Vec<glam::Vec2>,
-    /// Per face, the `vt` index of each corner (parallel to `faces`); empty when the file
-    /// has no texture coordinates.
-    pub face_uvs: Vec<Vec<u32>>,
 }
 
 impl BaseMesh {
@@ -57,8 +52,7 @@ fn read_limited(path: &Path) -> Result<Vec<u8>, HeadError> {
     Ok(buf)
 }
 
-/// Parses an OBJ with `v`, `vt`, `g` and `f` records (other records are skipped). Faces
-/// either all carry texture indices or none do.
+/// Parses an OBJ with `v`, `g` and `f` records (other records are skipped).
 pub fn parse_base_obj(path: &Path) -> Result<BaseMesh, HeadError> {
     let bytes = read_limited(path)?;
     let text = std::str::from_utf8(&bytes).map_err(|e| HeadError::parse(path, 0, format!("not UTF-8: {e}")))?;
@@ -67,8 +61,6 @@ pub fn parse_base_obj(path: &Path) -> Result<BaseMesh, HeadError> {
     let mut face_group = Vec::new();
     let mut groups: Vec<String> = vec!["default".into()];
     let mut current = 0u16;
-    let mut uvs = Vec::new();
-    let mut face_uvs: Vec<Vec<u32>> = Vec::new();
     for (ln, line) in text.lines().enumerate() {
         let mut it = line.split_ascii_whitespace();
         match it.next() {
@@ -83,16 +75,6 @@ pub fn parse_base_obj(path: &Path) -> Result<BaseMesh, HeadError> {
                 }
                 positions.push(Vec3::from_array(c));
             }
-            Some("vt") => {
-                let mut c = [0f32; 2];
-                for v in &mut c {
-                    *v =
-                        it.next().and_then(|s| s.parse().ok()).filter(|x: &f32| x.is_finite()).ok_or_else(|| {
-                            HeadError::parse(path, ln + 1, "texture coordinate needs two finite numbers")
-                        })?;
-                }
-                uvs.push(glam::Vec2::from_array(c));
-            }
             Some("g") => {
                 let name = it.next().unwrap_or("default").to_string();
                 current = match groups.iter().position(|g| *g == name) {
@@ -105,27 +87,12 @@ pub fn parse_base_obj(path: &Path) -> Result<BaseMesh, HeadError> {
             }
             Some("f") => {
                 let mut f = Vec::with_capacity(4);
-                let mut fuv = Vec::with_capacity(4);
                 for tok in it {
-                    let mut parts = tok.split('/');
-                    let idx: i64 = parts
+                    let idx: i64 = tok
+                        .split('/')
                         .next()
                         .and_then(|s| s.parse().ok())
                         .ok_or_else(|| HeadError::parse(path, ln + 1, format!("bad face index `{tok}`")))?;
-                    if let Some(t) = parts.next().filter(|s| !s.is_empty()) {
-                        let t: i64 = t
-                            .parse()
-                            .map_err(|_| HeadError::parse(path, ln + 1, format!("bad texture index in `{tok}`")))?;
-                        let t = if t < 0 { uvs.len() as i64 + t } else { t - 1 };
-                        if t < 0 || t as usize >= uvs.len() {
-                            return Err(HeadError::parse(
-                                path,
-                                ln + 1,
-                                format!("texture index in `{tok}` out of range"),
-                            ));
-                        }
-                        fuv.push(t as u32);
-                    }
                     // OBJ indices are 1-based; negative ones count back from the end.
                     let i = if idx < 0 { positions.len() as i64 + idx } else { idx - 1 };
                     if i < 0 || i as usize >= positions.len() {
@@ -136,19 +103,6 @@ pub fn parse_base_obj(path: &Path) -> Result<BaseMesh, HeadError> {
                 if f.len() < 3 {
                     return Err(HeadError::parse(path, ln + 1, "face with fewer than 3 vertices"));
                 }
-                if !fuv.is_empty() && fuv.len() != f.len() {
-                    return Err(HeadError::parse(
-                        path,
-                        ln + 1,
-                        "some corners of this face have texture indices, some not",
-                    ));
-                }
-                if fuv.is_empty() != face_uvs.is_empty() && !faces.is_empty() {
-                    return Err(HeadError::parse(path, ln + 1, "faces mix corners with and without texture indices"));
-                }
-                if !fuv.is_empty() {
-                    face_uvs.push(fuv);
-                }
                 faces.push(f);
                 face_group.push(current);
             }
@@ -158,7 +112,7 @@ pub fn parse_base_obj(path: &Path) -> Result<BaseMesh, HeadError> {
     if faces.is_empty() {
         return Err(HeadError::parse(path, 0, "no faces"));
     }
-    Ok(BaseMesh { positions, faces, face_group, groups, uvs, face_uvs })
+    Ok(BaseMesh { positions, faces, face_group, groups })
 }
 
 /// Parses a `.target.gz` file, refusing indices at or above `num_vertices`.

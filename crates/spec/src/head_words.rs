@@ -24,12 +24,7 @@
 //!    eyes", ...) add MakeHuman detail modifiers; several phrases on one modifier add up,
 //!    clamped to -1..1. Feature phrases are matched before single words, so "thin lips"
 //!    never makes the person thin and "straight nose" never reaches the hair rules.
-//!    Before them, rule 4a: **eye colour** ("blue eyes", "hazel-eyed", "grey eyes", ...)
-//!    sets [`HeadSpec::eye_color`] to one of [`EYE_COLORS`] (the head crate turns the name
-//!    into an iris), so "blue" in "blue eyes" never reaches a hair rule.
-//! 5. **Eyebrows and facial hair** ("bushy eyebrows", "a gray beard", "stubble", "a
-//!    handlebar mustache", ...): [`crate::face_words`] fills [`HeadSpec::face`];
-//!    [`HeadSpec::facial_hair`] keeps the matched words.
+//! 5. **Facial hair** ("beard", "gray beard", "stubble", ...) is recorded, not modelled.
 //! 6. **Person nouns** set gender and a default age ("grandmother": female, 72; "boy":
 //!    male, 12; "man": male, adult); **age words** ("baby", "teen", "middle-aged",
 //!    "elderly", "30-year-old", ...) set the age and beat a noun's default.
@@ -70,14 +65,9 @@ pub struct HeadSpec {
     pub skin_srgb: Option<[f32; 3]>,
     /// Skin lightness shift from tone words, -1 (darker) .. 1 (lighter).
     pub skin_tone: f32,
-    /// The facial hair words the prompt used ("gray beard", "stubble", ...), comma-joined;
-    /// [`face`](Self::face) holds what they mean.
+    /// Facial hair the prompt mentions ("beard", "gray beard", "stubble", ...). The head
+    /// carries no facial hair geometry; the hair stage may grow it.
     pub facial_hair: Option<String>,
-    /// Eyebrows and facial hair the prompt asks for ([`crate::face_words`]).
-    pub face: crate::face_words::FaceSpec,
-    /// Iris colour named by the prompt, one of [`EYE_COLORS`]; `None` lets the head pick a
-    /// plausible one for the head's ancestry.
-    pub eye_color: Option<String>,
 }
 
 impl Default for HeadSpec {
@@ -96,8 +86,6 @@ impl Default for HeadSpec {
             skin_srgb: None,
             skin_tone: 0.0,
             facial_hair: None,
-            eye_color: None,
-            face: Default::default(),
         }
     }
 }
@@ -702,35 +690,26 @@ const TONE: &[(&str, f32)] = &[
     ("dark complexion", -0.6),
 ];
 
-/// The iris colour names [`HeadSpec::eye_color`] takes.
-pub const EYE_COLORS: &[&str] =
-    &["blue", "light blue", "grey", "green", "hazel", "amber", "light brown", "brown", "dark brown"];
-
-/// Eye colour words → canonical name; each is matched as "<word> eyes", "<word> eye" and
-/// "<word>-eyed".
-const EYE_COLOR_WORDS: &[(&str, &str)] = &[
-    ("light blue", "light blue"),
-    ("pale blue", "light blue"),
-    ("ice blue", "light blue"),
-    ("icy blue", "light blue"),
-    ("dark blue", "blue"),
-    ("deep blue", "blue"),
-    ("blue", "blue"),
-    ("grey", "grey"),
-    ("gray", "grey"),
-    ("blue grey", "grey"),
-    ("blue gray", "grey"),
-    ("silver", "grey"),
-    ("green", "green"),
-    ("emerald", "green"),
-    ("hazel", "hazel"),
-    ("amber", "amber"),
-    ("golden", "amber"),
-    ("light brown", "light brown"),
-    ("brown", "brown"),
-    ("dark brown", "dark brown"),
-    ("dark", "dark brown"),
-    ("black", "dark brown"),
+/// Facial hair words (recorded, not modelled).
+const FACIAL_HAIR: &[&str] = &[
+    "full beard",
+    "long beard",
+    "short beard",
+    "gray beard",
+    "grey beard",
+    "white beard",
+    "black beard",
+    "brown beard",
+    "red beard",
+    "silver beard",
+    "beard",
+    "bearded",
+    "goatee",
+    "mustache",
+    "moustache",
+    "stubble",
+    "sideburns",
+    "five o'clock shadow",
 ];
 
 /// Public figures in the paper's prompts and a few more: (name, gender, age, ethnicity).
@@ -860,27 +839,6 @@ pub fn parse(toks: &mut Tokens, decisions: &mut Vec<Decision>) -> HeadSpec {
         }
     }
 
-    // Rule 4a (eye colour) runs before the features: "blue eyes" never reaches a hair rule.
-    let mut eye_phrases: Vec<(String, &str)> = Vec::new();
-    for (w, name) in EYE_COLOR_WORDS {
-        for suffix in ["eyes", "eye", "eyed"] {
-            eye_phrases.push((format!("{w} {suffix}"), *name));
-        }
-    }
-    eye_phrases.sort_by_key(|(p, _)| std::cmp::Reverse(p.split([' ', '-']).count()));
-    let mut eye_hits = Vec::new();
-    for (p, name) in &eye_phrases {
-        while let Some(r) = toks.take(p) {
-            eye_hits.push((r, *name));
-        }
-    }
-    eye_hits.sort_by_key(|h| h.0.start);
-    if let Some((r, name)) = eye_hits.last() {
-        spec.eye_color = Some(name.to_string());
-        let rule = if eye_hits.len() > 1 { "eye colour words; the last one wins" } else { "eye colour words" };
-        decide(decisions, &words_of(toks, r), "head.eye_color", name.to_string(), rule);
-    }
-
     // Rule 4: facial features.
     let mut mods: BTreeMap<String, f32> = BTreeMap::new();
     for (r, _, m) in take_all(toks, FEATURES) {
@@ -901,10 +859,20 @@ pub fn parse(toks: &mut Tokens, decisions: &mut Vec<Decision>) -> HeadSpec {
         }
     }
 
-    // Rule 5: eyebrows and facial hair (crate::face_words).
-    let (face, fh_words) = crate::face_words::parse(toks, decisions);
-    spec.face = face;
-    spec.facial_hair = fh_words;
+    // Rule 5: facial hair.
+    let fh: Vec<(&str, ())> = FACIAL_HAIR.iter().map(|p| (*p, ())).collect();
+    let fh_hits = take_all(toks, &fh);
+    if let Some((r, _, _)) = fh_hits.last() {
+        let w = words_of(toks, r);
+        spec.facial_hair = Some(w.clone());
+        decide(
+            decisions,
+            &w,
+            "head.facial_hair",
+            w.clone(),
+            "facial hair is recorded; the head has no facial hair geometry",
+        );
+    }
 
     // Rule 6: person nouns and age words.
     type GenderAge = (Option<f32>, Option<f32>);
@@ -1102,29 +1070,6 @@ mod tests {
         assert_eq!(s.head.facial_hair.as_deref(), Some("gray beard"));
         assert!(s.head.muscle > 0.6);
         assert!(!s.ignored.contains(&"american".to_string()));
-    }
-
-    #[test]
-    fn eye_colour_words_name_the_iris_not_the_hair() {
-        let s = parse_prompt("A woman with blue eyes and long black hair").unwrap();
-        assert_eq!(s.head.eye_color.as_deref(), Some("blue"));
-        assert_eq!(s.hair.color.name, "black");
-        let s = parse_prompt("a green-eyed man with red hair").unwrap();
-        assert_eq!(s.head.eye_color.as_deref(), Some("green"));
-        assert_eq!(s.hair.color.name, "red");
-        let s = parse_prompt("a man with gray eyes").unwrap();
-        assert_eq!(s.head.eye_color.as_deref(), Some("grey"));
-        assert_ne!(s.hair.color.name, "gray");
-        assert!(s.decisions.iter().any(|d| d.field == "head.eye_color" && d.words == "gray eyes"));
-        for p in ["hazel eyes", "light blue eyes", "dark brown eyes", "amber eyes"] {
-            let name = parse_prompt(p).unwrap().head.eye_color.unwrap();
-            assert!(EYE_COLORS.contains(&name.as_str()), "{p} → {name}");
-            assert!(p.starts_with(&name), "{p} → {name}");
-        }
-        assert_eq!(parse_prompt("a man with blue hair").unwrap().head.eye_color, None);
-        // Names round-trip through the spec JSON.
-        let h: HeadSpec = serde_json::from_str(r#"{"eye_color": "hazel"}"#).unwrap();
-        assert_eq!(h.eye_color.as_deref(), Some("hazel"));
     }
 
     #[test]

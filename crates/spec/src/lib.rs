@@ -20,7 +20,6 @@
 
 pub mod braid_words;
 pub mod edit_words;
-pub mod face_words;
 pub mod groom;
 mod groom_presets;
 pub mod hair_words;
