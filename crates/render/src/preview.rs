@@ -44,8 +44,9 @@ const PREVIEW_DRAWN_STRANDS: usize = 7500;
 
 /// Adds child strands next to each strand (as hair renderers interpolate children around
 /// guides) until about [`PREVIEW_DRAWN_STRANDS`] are drawn, at most 2 per strand (the
-/// cost grows with the count): each follows its parent, offset sideways and away from
-/// `center` (never toward the head) by 2–5 mm at the tip, growing from 0 at the root as t².
+/// cost grows with the count): each follows its parent, offset sideways (up to ±reach) and
+/// away from `center` (never toward the head, up to reach), reach 2–5 mm at the tip, growing
+/// from 0 at the root as t²: at most √2 · 5 mm from the parent.
 /// Returns the strands (parents first) and the parent index of each.
 fn with_children(strands: &StrandSet, center: Vec3) -> (StrandSet, Vec<usize>) {
     let n = strands.num_strands();
@@ -171,8 +172,9 @@ pub fn turntable_views(frames: usize) -> Vec<(f32, f32)> {
 mod tests {
     use super::*;
 
-    /// Children stay beside their parent: no child is further than 5 mm from its parent at
-    /// any point, and the root points coincide.
+    /// Children stay beside their parent: no child is further than √2 · 5 mm (the largest
+    /// sideways and outward offsets together) from its parent at any point, and the root
+    /// points coincide.
     #[test]
     fn children_follow_their_parent() {
         let strands =
@@ -183,7 +185,7 @@ mod tests {
             let (c, p) = (all.strand(i), strands.strand(k));
             assert!(c[0].distance(p[0]) < 1e-6);
             let far = c.iter().zip(p).map(|(a, b)| a.distance(*b)).fold(0.0f32, f32::max);
-            assert!(far <= 0.005 + 1e-5, "strand {i}: {far}");
+            assert!(far <= 0.005 * std::f32::consts::SQRT_2 + 1e-5, "strand {i}: {far}");
         }
     }
 
